@@ -1,0 +1,445 @@
+"""Static clamping model: minimum total complementary energy (MODEL.md Section 3, paper
+eqs. (16)-(21)).
+
+Unknowns are the local contact forces ``x_i = (Q_xi, Q_yi, P_i)``. The problem
+
+    minimise  Pi_c(x) = sum_i [ 3/5 kappa_i P_i^(5/3) + P_i^2 c_n,i / 2
+                               + sum_j Q_ji^2 (c0_i P_i^(-1/3) + c_j,i) / 2 ]
+    subject to  W x + w_g = 0            (equilibrium (17), gravity at the centre of mass)
+                P_j = F_cj for clamps     (18)
+                |Q_i| <= mu_i P_i         (19), which implies P_i >= 0 (20)
+                P_i <= P_y,i              (21), where enforced
+
+is convex (every term is convex in (P, Q), the friction cone is a second-order cone and the
+constraints are linear), so its minimum is unique. It is solved by a primal log-barrier
+interior-point method (Boyd & Vandenberghe, Convex Optimization, Alg. 11.1) with Newton
+centring steps on the equality-constrained KKT system, analytic gradients and Hessians,
+and block-diagonal elimination (the Hessian is 3x3 block diagonal per contact). The
+duality gap bound ``theta / t`` is driven below ``1e-11`` of the energy. A strictly
+feasible start comes from the frictionless equilibrium or, when that has a pulling
+locator, from a linear programme (phase I), which also certifies infeasibility.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.optimize import linprog
+
+from .contact import ContactLaws
+from .fixture import Fixture, wrench_matrix
+from .geometry import MassProperties
+
+
+T_FACTOR = 50.0  # barrier weight growth per outer iteration
+
+
+class StaticInfeasibleError(RuntimeError):
+    """No contact forces satisfy equilibrium, friction and unilaterality (and yield)."""
+
+
+@dataclass(frozen=True)
+class StaticProblem:
+    """Everything of the static problem that does not depend on the clamp forces."""
+
+    laws: ContactLaws
+    wrench: np.ndarray  # (6, 3 n_c), moments about the centre of mass
+    gravity_wrench: np.ndarray  # (6,), weight at the centre of mass
+    n_locators: int
+    enforce_yield: bool
+    names: tuple[str, ...]
+
+    @property
+    def n_contacts(self) -> int:
+        return self.laws.n_contacts
+
+
+def static_problem(fixture: Fixture, mass: MassProperties, gravity_m_per_s2: float) -> StaticProblem:
+    """The static problem of a fixture holding a workpiece with mass properties ``mass``."""
+    w = wrench_matrix(fixture.positions_m, fixture.frames, mass.center_of_mass_m)
+    g = np.zeros(6)
+    g[2] = -mass.mass_kg * gravity_m_per_s2
+    return StaticProblem(fixture.laws, w, g, fixture.n_locators, fixture.enforce_yield, fixture.names)
+
+
+@dataclass(frozen=True)
+class StaticSolution:
+    """Contact forces and deformations of the clamped workpiece (local frames, SI)."""
+
+    clamp_forces_n: np.ndarray  # (n_clamps,)
+    normal_force_n: np.ndarray  # (n_c,)  P_i
+    tangential_force_n: np.ndarray  # (n_c, 2)  Q_xi, Q_yi
+    normal_approach_m: np.ndarray  # (n_c,)  delta_zi
+    tangential_deformation_m: np.ndarray  # (n_c, 2)
+    stiffness_n_per_m: np.ndarray  # (n_c, 3) series stiffness along x_i, y_i, z_i
+    complementary_energy_j: float
+    yield_utilization: np.ndarray  # (n_c,) P / P_y
+    friction_utilization: np.ndarray  # (n_c,) |Q| / (mu P)
+    equilibrium_residual: np.ndarray  # (6,) N and N m
+    newton_steps: int
+    duality_gap_j: float
+    central_forces: np.ndarray | None = None  # barrier point kept for warm starts
+
+    @property
+    def forces(self) -> np.ndarray:
+        """(n_c, 3) local forces (Q_x, Q_y, P)."""
+        return np.column_stack([self.tangential_force_n, self.normal_force_n])
+
+
+# --------------------------------------------------------------------------- energy
+
+
+def energy(laws: ContactLaws, x: np.ndarray) -> float:
+    """Total complementary energy Pi_c, eq. (16) with the series springs of Section 2."""
+    q = x[:, :2]
+    p = x[:, 2]
+    p13 = np.cbrt(p)
+    hertz = 0.6 * laws.hertz_kappa * p * p13 * p13
+    lin = 0.5 * p * p * laws.normal_linear_compliance_m_per_n
+    tang = 0.5 * np.sum(q * q * (laws.mindlin_c0[:, None] / p13[:, None] + laws.tangential_linear_compliance_m_per_n), axis=1)
+    return float(np.sum(hertz + lin + tang))
+
+
+# --------------------------------------------------------------------------- barrier
+
+
+@dataclass(frozen=True)
+class _Barrier:
+    mu: np.ndarray  # friction coefficients
+    cone: np.ndarray  # bool: contact has a friction cone (mu > 0)
+    yield_cap: np.ndarray  # P_y where enforced, inf elsewhere
+
+    @property
+    def theta(self) -> float:
+        return float(2 * np.sum(self.cone) + np.sum(~self.cone) + np.sum(np.isfinite(self.yield_cap)))
+
+    def inside(self, x) -> bool:
+        p = x[:, 2]
+        s = self.mu**2 * p * p - np.sum(x[:, :2] ** 2, axis=1)
+        return bool(np.all(p > 0) and np.all(s[self.cone] > 0) and np.all(p < self.yield_cap))
+
+
+# --------------------------------------------------------------------------- solver
+
+
+def _constraints(problem: StaticProblem, clamp_forces_n: np.ndarray, frictionless: np.ndarray):
+    """Equality constraints A x = b: equilibrium, clamp forces, zero friction where mu = 0."""
+    n = problem.n_contacts
+    rows = [problem.wrench]
+    rhs = [-problem.gravity_wrench]
+    for k, j in enumerate(range(problem.n_locators, n)):
+        r = np.zeros(3 * n)
+        r[3 * j + 2] = 1.0
+        rows.append(r[None])
+        rhs.append([clamp_forces_n[k]])
+    for i in np.flatnonzero(frictionless):
+        r = np.zeros((2, 3 * n))
+        r[0, 3 * i] = r[1, 3 * i + 1] = 1.0
+        rows.append(r)
+        rhs.append([0.0, 0.0])
+    return np.vstack(rows), np.concatenate([np.ravel(v) for v in rhs])
+
+
+def _frictionless_start(problem: StaticProblem, clamp_forces_n):
+    """Least-squares locator normal forces balancing clamps and gravity with Q = 0."""
+    n, nl = problem.n_contacts, problem.n_locators
+    w = problem.wrench
+    normal_cols = w[:, 2::3]
+    rhs = -problem.gravity_wrench - normal_cols[:, nl:] @ clamp_forces_n
+    p_loc, *_ = np.linalg.lstsq(normal_cols[:, :nl], rhs, rcond=None)
+    x = np.zeros((n, 3))
+    x[:nl, 2] = p_loc
+    x[nl:, 2] = clamp_forces_n
+    return x
+
+
+def _phase_one(problem: StaticProblem, clamp_forces_n, barrier: _Barrier, n_sides: int = 16):
+    """Strictly feasible start by LP, or raise :class:`StaticInfeasibleError`.
+
+    Inner polygon of each friction cone with ``n_sides`` faces: maximise the margin ``s`` of
+    every inequality. If the best margin is not positive, the outer polygon decides: if even
+    it is infeasible, no force distribution exists."""
+    n, nl = problem.n_contacts, problem.n_locators
+    a_eq, b_eq = _constraints(problem, clamp_forces_n, ~barrier.cone)
+    ang = 2 * np.pi * np.arange(n_sides) / n_sides
+    scale = max(float(np.max(np.abs(b_eq))), 1.0)
+
+    def build(shrink: float, with_margin: bool):
+        rows, rhs = [], []
+        for i in range(n):
+            base = 3 * i
+            if barrier.cone[i]:
+                for a in ang:
+                    r = np.zeros(3 * n + 1)
+                    r[base], r[base + 1], r[base + 2] = np.cos(a), np.sin(a), -barrier.mu[i] * shrink
+                    r[-1] = scale * 1e-3 if with_margin else 0.0
+                    rows.append(r)
+                    rhs.append(0.0)
+            r = np.zeros(3 * n + 1)
+            r[base + 2] = -1.0
+            r[-1] = scale * 1e-3 if with_margin else 0.0
+            rows.append(r)
+            rhs.append(0.0)
+            if np.isfinite(barrier.yield_cap[i]):
+                r = np.zeros(3 * n + 1)
+                r[base + 2] = 1.0
+                r[-1] = scale * 1e-3 if with_margin else 0.0
+                rows.append(r)
+                rhs.append(barrier.yield_cap[i])
+        a_ub = np.array(rows)
+        a_eq1 = np.hstack([a_eq, np.zeros((a_eq.shape[0], 1))])
+        cost = np.zeros(3 * n + 1)
+        cost[-1] = -1.0
+        bounds = [(None, None)] * (3 * n) + ([(None, 1.0)] if with_margin else [(0.0, 0.0)])
+        return linprog(cost, A_ub=a_ub, b_ub=rhs, A_eq=a_eq1, b_eq=b_eq, bounds=bounds, method="highs")
+
+    res = build(np.cos(np.pi / n_sides), True)
+    if res.status == 0 and res.x[-1] > 1e-9:
+        return res.x[:-1].reshape(n, 3)
+    outer = build(1.0, False)
+    clamp_text = ", ".join(f"{name} = {f:.6g} N" for name, f in zip(problem.names[nl:], clamp_forces_n))
+    yield_text = " and every contact below its yield force (enforced)" if np.any(np.isfinite(barrier.yield_cap)) else ""
+    if outer.status == 2 or (res.status == 0 and res.x[-1] <= 1e-9 and outer.status != 0):
+        raise StaticInfeasibleError(
+            "the clamps cannot hold the workpiece statically: no set of contact forces with every "
+            "locator pushing (P >= 0), every tangential force inside its friction cone"
+            f"{yield_text} balances the clamp forces ({clamp_text}) and gravity")
+    raise StaticInfeasibleError(
+        "the clamps hold the workpiece only on the boundary of the friction cones or of the "
+        f"yield limit (no strictly feasible contact forces) at {clamp_text}")
+
+
+@njit(cache=True)
+def _centring_value(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap):
+    """t Pi_c(x) + phi(x), or inf outside the barrier's domain."""
+    f = 0.0
+    phi = 0.0
+    for i in range(x.shape[0]):
+        qx, qy, p = x[i, 0], x[i, 1], x[i, 2]
+        if p <= 0.0:
+            return np.inf
+        p13 = np.cbrt(p)
+        f += (0.6 * kappa[i] * p * p13 * p13 + 0.5 * cn[i] * p * p
+              + 0.5 * (qx * qx * (c0[i] / p13 + c1x[i]) + qy * qy * (c0[i] / p13 + c1y[i])))
+        if cone[i]:
+            sv = mu2[i] * p * p - qx * qx - qy * qy
+            if sv <= 0.0:
+                return np.inf
+            phi -= np.log(sv)
+        else:
+            phi -= np.log(p)
+        if np.isfinite(cap[i]):
+            if p >= cap[i]:
+                return np.inf
+            phi -= np.log(cap[i] - p)
+    return t * f + phi
+
+
+@njit(cache=True)
+def _centring_derivatives(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap, grad, kkt):
+    """Gradient (into ``grad``, flat) and Hessian blocks (into the KKT matrix) of the
+    centring objective t Pi_c + phi; analytic, eq. (16) with the barrier of (19)-(21)."""
+    for i in range(x.shape[0]):
+        qx, qy, p = x[i, 0], x[i, 1], x[i, 2]
+        p13 = np.cbrt(p)
+        inv13 = 1.0 / p13
+        inv_p = 1.0 / p
+        cx = c0[i] * inv13 + c1x[i]
+        cy = c0[i] * inv13 + c1y[i]
+        q2 = qx * qx + qy * qy
+        g0 = t * qx * cx
+        g1 = t * qy * cy
+        g2 = t * (kappa[i] * p13 * p13 + p * cn[i] - c0[i] * q2 * inv_p * inv13 / 6.0)
+        h00 = t * cx
+        h11 = t * cy
+        h01 = 0.0
+        k = -t * c0[i] * inv_p * inv13 / 3.0
+        h02 = k * qx
+        h12 = k * qy
+        h22 = t * (2.0 / 3.0 * kappa[i] * inv13 + cn[i] + 2.0 / 9.0 * c0[i] * q2 * inv_p * inv_p * inv13)
+        if cone[i]:
+            w = 1.0 / (mu2[i] * p * p - q2)
+            d0, d1, d2 = -2.0 * qx, -2.0 * qy, 2.0 * mu2[i] * p
+            g0 -= w * d0
+            g1 -= w * d1
+            g2 -= w * d2
+            w2 = w * w
+            h00 += w2 * d0 * d0 + 2.0 * w
+            h11 += w2 * d1 * d1 + 2.0 * w
+            h22 += w2 * d2 * d2 - 2.0 * mu2[i] * w
+            h01 += w2 * d0 * d1
+            h02 += w2 * d0 * d2
+            h12 += w2 * d1 * d2
+        else:
+            g2 -= inv_p
+            h22 += inv_p * inv_p
+        if np.isfinite(cap[i]):
+            gap = cap[i] - p
+            g2 += 1.0 / gap
+            h22 += 1.0 / (gap * gap)
+        j = 3 * i
+        grad[j], grad[j + 1], grad[j + 2] = g0, g1, g2
+        kkt[j, j], kkt[j + 1, j + 1], kkt[j + 2, j + 2] = h00, h11, h22
+        kkt[j, j + 1] = kkt[j + 1, j] = h01
+        kkt[j, j + 2] = kkt[j + 2, j] = h02
+        kkt[j + 1, j + 2] = kkt[j + 2, j + 1] = h12
+
+
+@njit(cache=True)
+def _barrier_solve(x0, t0, t_final, warm_ratio, t_factor, a, b, kappa, cn, c0, c1x, c1y, mu2, cone, cap,
+                   max_newton):
+    """Log-barrier interior-point method with (infeasible-start) Newton centring steps on
+    the KKT system [[H, A^T], [A, 0]] (Boyd & Vandenberghe Alg. 10.2 and 11.1).
+
+    Returns (x, newton_steps, final t, the centred point at t_final * warm_ratio, status);
+    status 0 converged, 1 Newton step limit."""
+    n = x0.shape[0]
+    nv = 3 * n
+    m = a.shape[0]
+    kkt = np.zeros((nv + m, nv + m))
+    kkt[:nv, nv:] = a.T
+    kkt[nv:, :nv] = a
+    grad = np.zeros(nv)
+    rhs = np.zeros(nv + m)
+    x = x0.copy()
+    central = x0.copy()
+    have_central = False
+    b_scale = max(np.max(np.abs(b)), 1.0)
+    t = t0
+    steps = 0
+    while True:
+        final = t >= t_final
+        tol = 1e-9 if final else 1e-3
+        converged = False
+        for _ in range(100):
+            _centring_derivatives(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap, grad, kkt)
+            xf = x.ravel()
+            r = a @ xf - b
+            rhs[:nv] = -grad
+            rhs[nv:] = -r
+            sol = np.linalg.solve(kkt, rhs)
+            dx = sol[:nv].reshape(n, 3)
+            steps += 1
+            # Newton decrement dx^T H dx = -g.dx + nu.r (from the KKT rows)
+            lam2 = 0.0
+            for k in range(nv):
+                lam2 -= grad[k] * sol[k]
+            for k in range(m):
+                lam2 += sol[nv + k] * r[k]
+            feasible = np.max(np.abs(r)) <= 1e-10 * b_scale
+            s = 1.0
+            if feasible and lam2 > 1e-4:
+                f_now = _centring_value(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap)
+                slope = 0.0
+                for k in range(nv):
+                    slope += grad[k] * sol[k]
+                while s > 1e-12 and (_centring_value(x + s * dx, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap)
+                                     > f_now + 0.25 * s * slope):
+                    s *= 0.5
+            else:
+                while s > 1e-12 and not np.isfinite(
+                        _centring_value(x + s * dx, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap)):
+                    s *= 0.5
+            x = x + s * dx
+            if steps > max_newton:
+                return x, steps, t, central, 1
+            if lam2 < tol and feasible:
+                converged = True
+                break
+        if not converged:
+            return x, steps, t, central, 1
+        if not have_central and t >= t_final * warm_ratio * 0.999:
+            central[:, :] = x
+            have_central = True
+        if final:
+            return x, steps, t, central, 0
+        t = min(t * t_factor, t_final)
+        if not have_central and t > t_final * warm_ratio:
+            t = t_final * warm_ratio
+
+
+def solve_static(
+    problem: StaticProblem,
+    clamp_forces_n,
+    warm_start: StaticSolution | None = None,
+    rel_gap: float = 1e-11,
+    max_newton: int = 500,
+) -> StaticSolution:
+    """Minimum complementary energy contact forces for given clamp forces.
+
+    The start point is the frictionless load path when it is strictly feasible; otherwise
+    ``warm_start`` (a solution for other clamp forces of the same problem), whose point on
+    the central path is shifted to the new clamp forces along the frictionless load path;
+    otherwise a phase-I linear programme. The barrier weight always starts low: restarting
+    it high from a previous solution was measured to cost more Newton steps than it saves
+    (the central path hugs the friction-cone boundary). Raises
+    :class:`StaticInfeasibleError` when no admissible force distribution exists."""
+    laws = problem.laws
+    fc = np.asarray(clamp_forces_n, float).ravel()
+    n, nl = problem.n_contacts, problem.n_locators
+    if fc.shape[0] != n - nl:
+        raise ValueError(f"expected {n - nl} clamp forces, got {fc.shape[0]}")
+    cone = laws.friction_coefficient > 0
+    cap = np.where(problem.enforce_yield, laws.yield_force_n, np.inf) * np.ones(n)
+    if problem.enforce_yield and np.any(fc >= cap[nl:]):
+        bad = [f"{problem.names[nl + k]} = {fc[k]:.6g} N > P_y = {cap[nl + k]:.4g} N"
+               for k in range(n - nl) if fc[k] >= cap[nl + k]]
+        raise StaticInfeasibleError("contact yield (21) is enforced and a clamp force exceeds its yield force: "
+                                    + ", ".join(bad))
+    cap[nl:] = np.inf  # clamp normal forces are fixed; their yield is checked above
+    barrier = _Barrier(laws.friction_coefficient, cone, cap)
+    a, b = _constraints(problem, fc, ~cone)
+    theta = barrier.theta
+    warm_ratio = 1e-3
+
+    base = _frictionless_start(problem, fc)
+    x = None
+    if barrier.inside(base) and np.abs(a @ base.ravel() - b).max() <= 1e-9 * max(np.abs(b).max(), 1.0):
+        x = base  # the frictionless load path is strictly feasible: no phase I needed
+    elif warm_start is not None and warm_start.central_forces is not None:
+        # shift a previous central point to the new clamp forces along the frictionless
+        # load path (keeps equilibrium exact); used when it stays strictly feasible
+        cand = warm_start.central_forces + base - _frictionless_start(problem, warm_start.clamp_forces_n)
+        if barrier.inside(cand):
+            x = cand
+    if x is None:
+        x = _phase_one(problem, fc, barrier)
+    t = theta / max(energy(laws, x), 1e-30)
+    t_final = theta / (rel_gap * max(energy(laws, x), 1e-30))
+    c1 = laws.tangential_linear_compliance_m_per_n
+    x, steps, t, central, status = _barrier_solve(
+        x, t, t_final, warm_ratio, T_FACTOR, a, b, laws.hertz_kappa, laws.normal_linear_compliance_m_per_n,
+        laws.mindlin_c0, np.ascontiguousarray(c1[:, 0]), np.ascontiguousarray(c1[:, 1]),
+        laws.friction_coefficient**2, cone, cap, max_newton)
+    if status != 0:
+        raise RuntimeError("static solve did not converge (Newton step limit); please report this case")
+    return _solution(problem, fc, x, steps, theta / t, central)
+
+
+def _solution(problem: StaticProblem, fc, x, steps, gap, central=None) -> StaticSolution:
+    laws = problem.laws
+    p = x[:, 2]
+    q = x[:, :2]
+    p13 = np.cbrt(p)
+    tang_comp = laws.mindlin_c0[:, None] / p13[:, None] + laws.tangential_linear_compliance_m_per_n
+    mu = laws.friction_coefficient
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fric = np.where(mu > 0, np.linalg.norm(q, axis=1) / (mu * p), 0.0)
+    residual = problem.wrench @ x.ravel() + problem.gravity_wrench
+    return StaticSolution(
+        clamp_forces_n=fc.copy(),
+        normal_force_n=p.copy(),
+        tangential_force_n=q.copy(),
+        normal_approach_m=laws.normal_approach_m(p),
+        tangential_deformation_m=q * tang_comp,
+        stiffness_n_per_m=laws.stiffness_n_per_m(p),
+        complementary_energy_j=energy(laws, x),
+        yield_utilization=p / laws.yield_force_n,
+        friction_utilization=fric,
+        equilibrium_residual=residual,
+        newton_steps=steps,
+        duality_gap_j=gap,
+        central_forces=central,
+    )
