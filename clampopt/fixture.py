@@ -72,8 +72,11 @@ def free_motions(positions_m, normals, reference_m, length_scale_m: float, tol: 
 
 def describe_twist(twist, reference_m, length_scale_m: float) -> str:
     """Human-readable description of a free rigid motion."""
-    v = np.asarray(twist[:3], float)
-    w = np.asarray(twist[3:], float) / length_scale_m
+    t = np.asarray(twist, float)
+    t = t * np.sign(t[np.argmax(np.abs(t))])  # sign convention: largest component positive
+    t = np.where(np.abs(t) < 1e-9 * np.abs(t).max(), 0.0, t)
+    v = t[:3]
+    w = t[3:] / length_scale_m
     ref = np.asarray(reference_m, float)
     if np.linalg.norm(w) * length_scale_m < 1e-6 * max(np.linalg.norm(v), 1e-300):
         d = v / np.linalg.norm(v)

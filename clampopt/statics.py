@@ -366,6 +366,7 @@ def solve_static(
     warm_start: StaticSolution | None = None,
     rel_gap: float = 1e-11,
     max_newton: int = 500,
+    initial_forces: np.ndarray | None = None,
 ) -> StaticSolution:
     """Minimum complementary energy contact forces for given clamp forces.
 
@@ -396,7 +397,11 @@ def solve_static(
 
     base = _frictionless_start(problem, fc)
     x = None
-    if barrier.inside(base) and np.abs(a @ base.ravel() - b).max() <= 1e-9 * max(np.abs(b).max(), 1.0):
+    if initial_forces is not None:
+        x = np.array(initial_forces, float).reshape(n, 3)
+        if not barrier.inside(x) or np.abs(a @ x.ravel() - b).max() > 1e-9 * max(np.abs(b).max(), 1.0):
+            raise ValueError("initial_forces must satisfy equilibrium and lie strictly inside the friction cones")
+    elif barrier.inside(base) and np.abs(a @ base.ravel() - b).max() <= 1e-9 * max(np.abs(b).max(), 1.0):
         x = base  # the frictionless load path is strictly feasible: no phase I needed
     elif warm_start is not None and warm_start.central_forces is not None:
         # shift a previous central point to the new clamp forces along the frictionless

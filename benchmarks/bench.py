@@ -1,0 +1,56 @@
+"""clampopt benchmarks: prints the figures; asserts nothing (tests assert correctness).
+
+Run with ``make bench``. Each figure is the median of repeated runs on this machine.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from clampopt.config import load_config  # noqa: E402
+from clampopt.statics import solve_static, static_problem  # noqa: E402
+
+
+def median_ms(fn, repeat: int = 50) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def bench_static(study) -> None:
+    t0 = time.perf_counter()
+    problem = static_problem(study.fixture, study.workpiece.at_pass(1), study.gravity_m_per_s2)
+    ref = solve_static(problem, [6830, 4330])
+    first = time.perf_counter() - t0
+    rng = np.random.default_rng(0)
+    forces = rng.uniform(1000, 8000, size=(50, 2))
+    it = iter(forces)
+    cold = median_ms(lambda: solve_static(problem, next(it)), repeat=50)
+    it = iter(forces)
+    warm = median_ms(lambda: solve_static(problem, next(it), warm_start=ref), repeat=50)
+    steps = [solve_static(problem, f).newton_steps for f in forces[:10]]
+    print(f"static solve, pocket pass 1 (8 contacts, random clamp forces 1000-8000 N):")
+    print(f"  first call incl. numba JIT load/compile   {first * 1e3:9.1f} ms")
+    print(f"  cold start (frictionless load path)       {cold:9.3f} ms median")
+    print(f"  warm start (previous solution given)      {warm:9.3f} ms median")
+    print(f"  Newton steps per solve                    {int(np.median(steps)):9d}")
+
+
+def main() -> None:
+    study = load_config(ROOT / "configs" / "pocket.yaml")
+    bench_static(study)
+
+
+if __name__ == "__main__":
+    main()
