@@ -197,8 +197,23 @@ class ToolPath:
         return point
 
     def removed_boxes(self, pass_index: int, front_m: float | None = None) -> list[Box]:
-        """Disjoint boxes removed before pass ``k`` (and of its own stripe up to ``front_m``)."""
-        boxes = [self.stripe_box(j) for j in range(1, pass_index)]
+        """Disjoint boxes removed before pass ``k`` (and of its own stripe up to ``front_m``):
+        the full levels above its level, the earlier stripes of its level, the part of its
+        own stripe behind the cut front. ``pass_index = n_passes + 1`` gives the whole pocket."""
+        boxes = []
+        if pass_index > self.n_passes:
+            return [Box(self.pocket.lower_m.copy(), self.pocket.upper_m.copy())]
+        level, stripe = self.level_and_stripe(pass_index)
+        current = self.stripe_box(pass_index)
+        if level > 1:
+            lo = self.pocket.lower_m.copy()
+            lo[2] = current.upper_m[2]
+            boxes.append(Box(lo, self.pocket.upper_m.copy()))
+        if stripe > 1:
+            first = self.stripe_box(pass_index - stripe + 1)
+            prev = self.stripe_box(pass_index - 1)
+            lo, hi = np.minimum(first.lower_m, prev.lower_m), np.maximum(first.upper_m, prev.upper_m)
+            boxes.append(Box(lo, hi))
         if front_m is not None:
             part = self.partial_box(pass_index, front_m)
             if part is not None:
@@ -230,8 +245,7 @@ class Workpiece:
 
     def after_all_passes(self) -> MassProperties:
         """Mass properties of the finished part (every pass removed)."""
-        n = self.tool_path.n_passes
-        return self.mass_properties([self.tool_path.stripe_box(j) for j in range(1, n + 1)])
+        return self.mass_properties(self.tool_path.removed_boxes(self.tool_path.n_passes + 1))
 
 
 def surface_distance_m(block: Box, point_m) -> tuple[float, int, float]:

@@ -67,3 +67,17 @@ def test_sampled_positions(pocket):
     assert np.max(np.diff(fronts)) <= 0.010 + 1e-12
     p = tp.tool_point_m(1, 0.0)
     assert p == pytest.approx([0.0, 0.0875 + 0.0127, 0.1475])
+
+
+def test_merged_removal_equals_sum_of_stripes(pocket):
+    """The merged removed region (<= 3 boxes) has the mass properties of the union of every
+    earlier stripe taken one by one."""
+    wp = pocket.workpiece
+    tp = wp.tool_path
+    for k in (1, 2, 16, 17, 40, 241, 480):
+        merged = wp.at_pass(k, front_m=0.03)
+        boxes = [tp.stripe_box(j) for j in range(1, k)] + [tp.partial_box(k, 0.03)]
+        one_by_one = wp.mass_properties(boxes)
+        assert merged.mass_kg == pytest.approx(one_by_one.mass_kg, rel=1e-12)
+        assert merged.center_of_mass_m == pytest.approx(one_by_one.center_of_mass_m, abs=1e-12)
+        assert merged.inertia_kg_m2 == pytest.approx(one_by_one.inertia_kg_m2, rel=1e-10)
