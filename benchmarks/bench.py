@@ -47,9 +47,29 @@ def bench_static(study) -> None:
     print(f"  Newton steps per solve                    {int(np.median(steps)):9d}")
 
 
+def bench_modal(study) -> None:
+    from clampopt.modal import flexible_modal, rigid_modal, rigid_sweep
+
+    one = median_ms(lambda: rigid_modal(study, 1, [6830, 4330]), repeat=20)
+    t0 = time.perf_counter()
+    sweep = rigid_sweep(study, [6830, 4330])
+    t_sweep = time.perf_counter() - t0
+    print("modal analysis:")
+    print(f"  rigid, one pass (static solve included)   {one:9.2f} ms median")
+    print(f"  rigid sweep, {len(sweep.pass_index)} passes (static incl.)   {t_sweep:9.2f} s")
+    for label, size in (("default mesh", None), ("~20 000 DOF", 0.018)):
+        t0 = time.perf_counter()
+        res = flexible_modal(study, 1, [6830, 4330], element_size_m=size)
+        dt = time.perf_counter() - t0
+        work = res.extras["workpiece"]
+        print(f"  flexible, {label:13s} {work.n_dof:6d} DOF     {dt:9.2f} s  "
+              f"(element {work.element_size_m * 1e3:g} mm, {len(res.modes.frequencies_hz)} modes, k_w included)")
+
+
 def main() -> None:
     study = load_config(ROOT / "configs" / "pocket.yaml")
     bench_static(study)
+    bench_modal(study)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import numpy as np
 import typer
@@ -122,6 +122,169 @@ def static(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Optiona
         plots.static_forces(Path(path).with_suffix(".png"), fx.names, sol, fx.laws.friction_coefficient,
                             fx.laws.yield_force_n, title=f"{study.stem}: static contact forces, pass {k}")
     typer.echo(f"wrote {path}")
+
+
+@app.command()
+def modal(config: Path = ConfigArg,
+          pass_: str = typer.Option("first", "--pass", help="first, last, a pass number, or all (rigid sweep)"),
+          clamp_forces: Optional[str] = ForcesOpt,
+          modes: Optional[int] = typer.Option(None, "--modes", min=1, help="number of modes (default: config)"),
+          model: Optional[str] = typer.Option(None, "--model", help="rigid or flexible (default: config)"),
+          workpiece_stiffness: str = typer.Option(
+              "config", "--workpiece-stiffness",
+              help="k_w in series in the rigid model: config (the file's), fe (from the FE mesh), or none"),
+          output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
+    """Natural frequencies, damping and mode shapes of the fixture-workpiece system."""
+    from .modal import fe_workpiece_stiffness, flexible_modal, rigid_modal, rigid_sweep
+
+    study = load(config)
+    forces = parse_clamp_forces(clamp_forces, study)
+    model = model or study.spec.workpiece.model
+    if model not in ("rigid", "flexible"):
+        fail(f"--model {model!r}: use rigid or flexible")
+    if workpiece_stiffness not in ("config", "fe", "none"):
+        fail(f"--workpiece-stiffness {workpiece_stiffness!r}: use config, fe or none")
+    sweep = pass_.strip().lower() == "all"
+    k = 1 if sweep else resolve_pass(study, pass_)
+    n_modes = modes or (study.spec.analysis.modes if model == "rigid" else study.spec.analysis.flexible.modes)
+    try:
+        if model == "flexible":
+            res = flexible_modal(study, k, forces, n_modes)
+        else:
+            kw = None
+            if workpiece_stiffness == "fe":
+                kw, _ = fe_workpiece_stiffness(study, k)
+            elif workpiece_stiffness == "none":
+                kw = np.inf
+            res = rigid_modal(study, k, forces, kw, n_modes)
+            if workpiece_stiffness == "fe":
+                res.extras["workpiece_local_stiffness_n_per_m"] = kw
+        sw = rigid_sweep(study, forces, n_modes=n_modes) if sweep else None
+    except StaticInfeasibleError as exc:
+        fail(str(exc), EXIT_INFEASIBLE)
+    default = (results.default_path(study, 0, "modal").parent.parent / "modal_sweep.h5") if sweep else \
+        results.default_path(study, k, "modal")
+    path = Path(output or default)
+    with results.result_file(path, study, "modal", 0 if sweep else k) as f:
+        results.write_workpiece(f, res.mass)
+        results.write_static(f, res.static)
+        results.write_modal(f, res, study.spindle)
+        if model == "flexible":
+            results.write_mesh(f, res.extras["workpiece"].mesh, res.modes)
+        if sw is not None:
+            results.write_modal_sweep(f, sw, study.cutting.tooth_frequency_hz)
+    if model == "flexible":
+        results.write_xdmf(path, res.extras["workpiece"].mesh, res.modes)
+    fx = study.fixture
+    label = "all passes (first shown)" if sweep else f"pass {k}"
+    typer.echo(f"{label}: {model} model, mass {res.mass.mass_kg:.3f} kg, clamp forces "
+               f"{', '.join(f'{n} {v:.0f} N' for n, v in zip(fx.clamp_names, forces))}")
+    if model == "flexible":
+        typer.echo(f"FE mesh: {res.extras['workpiece'].mesh.n_elements} hexahedra, {res.extras['workpiece'].n_dof} DOF, "
+                   f"element size {res.extras['workpiece'].element_size_m * 1e3:g} mm, patch half-size "
+                   f"{res.extras['workpiece'].patch_half_size_m * 1e3:g} mm")
+    from .dynamics import describe_rigid_mode
+
+    rows = []
+    share = res.modes.contact_participation.sum(axis=2)
+    for m in range(len(res.modes.frequencies_hz)):
+        top = np.argsort(share[m])[::-1][:3]
+        rows.append([str(m + 1), f"{res.modes.frequencies_hz[m]:.1f}", f"{res.modes.damping_ratio[m]:.4f}",
+                     describe_rigid_mode(res.modes.shapes[m]) if model == "rigid" else "",
+                     ", ".join(f"{fx.names[i]} {share[m, i]:.2f}" for i in top)])
+    typer.echo(_table(["mode", "f (Hz)", "zeta", "motion", "largest contact shares"], rows))
+    ft = study.cutting.tooth_frequency_hz
+    typer.echo(f"tooth-passing frequency {ft:.1f} Hz (harmonics {', '.join(f'{h * ft:.0f}' for h in range(1, 5))} Hz)")
+    typer.echo("spindle-tool modes (uncoupled from the workpiece at rest): " + ", ".join(
+        f"{a.axis} {a.natural_frequency_hz:g} Hz (k {a.stiffness_n_per_m:.3g} N/m, zeta {a.damping_ratio:g})"
+        for a in study.spindle))
+    if "workpiece_local_stiffness_n_per_m" in res.extras:
+        kw = res.extras["workpiece_local_stiffness_n_per_m"]
+        typer.echo("workpiece local stiffness from FE (N/m, x_i y_i z_i): " + "; ".join(
+            f"{n} {kw[i, 0]:.3g} {kw[i, 1]:.3g} {kw[i, 2]:.3g}" for i, n in enumerate(fx.names)))
+    if sw is not None:
+        typer.echo(f"sweep over {len(sw.pass_index)} passes: first mode {sw.frequencies_hz[0, 0]:.1f} Hz at pass 1, "
+                   f"{sw.frequencies_hz[-1, 0]:.1f} Hz at pass {sw.pass_index[-1]}")
+    if not no_plots:
+        plots.participation(path.with_name(path.stem + "_participation.png"), fx.names, res.modes,
+                            title=f"{study.stem}: contact participation, {label}")
+        if sw is not None:
+            plots.modal_sweep(path.with_suffix(".png"), sw, ft, study.workpiece.tool_path.n_stripes,
+                              title=f"{study.stem}: fixture modes against pass (rigid, clamps "
+                                    f"{', '.join(f'{v:.0f}' for v in forces)} N)")
+    typer.echo(f"wrote {path}")
+
+
+@app.command()
+def simulate(config: Path = ConfigArg,
+             pass_: List[str] = typer.Option(["first"], "--pass",
+                                             help="first, last or a number; repeat to compare (first and last overlaid)"),
+             clamp_forces: Optional[str] = ForcesOpt,
+             time_domain: bool = typer.Option(False, "--time-domain",
+                                              help="also integrate the whole pass in time, with regeneration"),
+             output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
+    """Milling forces and the steady vibration of the fixtured workpiece along a pass."""
+    from . import simulate as sim
+
+    study = load(config)
+    forces = parse_clamp_forces(clamp_forces, study)
+    passes = [resolve_pass(study, p) for p in pass_]
+    if output is not None and len(passes) > 1:
+        fail("-o/--output takes one pass; with several --pass the files go to their default paths")
+    fx = study.fixture
+    runs = []
+    for k in passes:
+        setup = sim.pass_setup(study, k)
+        try:
+            dyn = sim.pass_dynamics(study, setup, forces)
+        except StaticInfeasibleError as exc:
+            fail(str(exc), EXIT_INFEASIBLE)
+        resp = sim.steady_response(setup, dyn)
+        td = sim.time_domain(study, setup, dyn) if time_domain else None
+        path = Path(output or results.default_path(study, k, "simulate"))
+        with results.result_file(path, study, "simulate", k) as f:
+            results.write_workpiece(f, setup.masses[0])
+            results.write_static(f, dyn.static[0])
+            results.write_simulate(f, setup, dyn, resp, study.cutting.tooth_frequency_hz, forces)
+            if td is not None:
+                results.write_time_domain(f, td)
+        peak_f = np.abs(setup.force_n).max(axis=0)
+        worst = int(np.argmax(np.abs(resp.contact_displacement_m[..., 2]).max(axis=(1, 2))))
+        typer.echo(f"pass {k}: {setup.n_positions} tool positions, tooth frequency "
+                   f"{study.cutting.tooth_frequency_hz:.1f} Hz, peak cutting force on the workpiece "
+                   f"|F_x| {peak_f[0]:.0f} N, |F_y| {peak_f[1]:.0f} N, |F_z| {peak_f[2]:.0f} N")
+        d = resp.contact_displacement_m
+        rows = []
+        for i, name in enumerate(fx.names):
+            rows.append([name, f"{d[..., i, 2].max() * 1e6:.2f}", f"{d[..., i, 2].min() * 1e6:.2f}",
+                         f"{np.hypot(d[..., i, 0], d[..., i, 1]).max() * 1e6:.2f}",
+                         f"{dyn.static[0].normal_approach_m[i] * 1e6:.2f}",
+                         f"{resp.contact_force_n[..., i, 2].min():.1f}"])
+        typer.echo(_table(["contact", "max d_z (um)", "min d_z (um)", "max |d_t| (um)", "static delta_z (um)",
+                           "min P(t) linear (N)"], rows))
+        if td is not None:
+            settled = td.time_s > 10 * study.cutting.tooth_period_s * study.cutting.flutes
+            typer.echo(f"time domain: {len(td.time_s)} steps of {td.time_s[1] * 1e6:.1f} us over the pass; peak "
+                       f"|d_z| {np.abs(td.contact_displacement_m[..., 2]).max() * 1e6:.2f} um "
+                       f"({np.abs(td.contact_displacement_m[settled][..., 2]).max() * 1e6:.2f} um after 10 revolutions)")
+        typer.echo(f"wrote {path}")
+        runs.append((k, setup, resp, worst, path))
+    if not no_plots:
+        k, setup, resp, worst, path = runs[0]
+        plots.cutting_force(path.with_name("cutting_force.png"), setup.time_s, setup.force_n,
+                            title=f"{study.stem}: force on the workpiece, pass {k} (two revolutions)")
+        for k, setup, resp, worst, path in runs:
+            plots.contact_motion(path.with_name("contact_motion.png"), fx.names,
+                                 [(f"pass {k}", setup.time_s, resp.contact_displacement_m[worst])],
+                                 title=f"{study.stem}: dynamic motion at the contacts, pass {k}, "
+                                       f"front {setup.fronts_m[worst] * 1e3:.0f} mm")
+        if len(runs) > 1:
+            label = "_".join(str(r[0]) for r in runs)
+            plots.contact_motion(results.default_path(study, 0, "x").parent.parent / f"contact_motion_{label}.png",
+                                 fx.names, [(f"pass {r[0]}", r[1].time_s, r[2].contact_displacement_m[r[3]])
+                                            for r in runs],
+                                 title=f"{study.stem}: dynamic motion at the contacts, passes "
+                                       f"{', '.join(str(r[0]) for r in runs)} (worst position of each)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional, Union
 
@@ -20,6 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from . import contact as ct
+from .dynamics import RayleighDamping, SpindleAxis
 from .fixture import Fixture, contact_frames, describe_twist, free_motions
 from .geometry import Box, ToolPath, Workpiece, surface_distance_m
 
@@ -427,7 +428,8 @@ class Study:
     fixture: Fixture
     cutting: Cutting
     gravity_m_per_s2: float
-    extras: dict = field(default_factory=dict)
+    damping: RayleighDamping
+    spindle: tuple[SpindleAxis, ...]
 
     @property
     def sha256(self) -> str:
@@ -523,6 +525,13 @@ def _build_cutting(cfg: ConfigSpec) -> Cutting:
     )
 
 
+def _build_damping(d: DampingSpec) -> RayleighDamping:
+    if d.ratios is not None:
+        r1, r2 = d.ratios
+        return RayleighDamping.from_ratios(r1.frequency_hz, r1.damping_ratio, r2.frequency_hz, r2.damping_ratio)
+    return RayleighDamping(d.rayleigh_alpha_per_s or 0.0, d.rayleigh_beta_s or 0.0)
+
+
 def build_study(cfg: ConfigSpec, text: str, source: str = "<config>") -> Study:
     """Validate the physics of a parsed spec and convert it to SI."""
     issues = physical_issues(cfg)
@@ -547,6 +556,10 @@ def build_study(cfg: ConfigSpec, text: str, source: str = "<config>") -> Study:
         fixture=_build_fixture(cfg),
         cutting=_build_cutting(cfg),
         gravity_m_per_s2=9.80665 if cfg.gravity else 0.0,
+        damping=_build_damping(cfg.fixture_damping),
+        spindle=tuple(SpindleAxis(axis, a.natural_frequency_hz, a.stiffness_n_per_m, a.damping_ratio)
+                      for axis, a in (("x", cfg.spindle.x), ("y", cfg.spindle.y), ("z", cfg.spindle.z))
+                      if a is not None),
     )
 
 

@@ -39,3 +39,91 @@ def static_forces(path, names, sol, friction_coefficient, yield_force_n, title: 
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(title or "Static contact forces under clamping")
     return _save(fig, path)
+
+
+def modal_sweep(path, sweep, tooth_frequency_hz: float, stripes_per_level: int, title: str = "") -> Path:
+    """Natural frequencies against pass, with the tooth-passing frequency and its harmonics."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for k in range(sweep.frequencies_hz.shape[1]):
+        ax.plot(sweep.pass_index, sweep.frequencies_hz[:, k], lw=1.5, label=f"mode {k + 1}")
+    top = sweep.frequencies_hz.max() * 1.1
+    h = 1
+    while h * tooth_frequency_hz <= top:
+        ax.axhline(h * tooth_frequency_hz, color="k", ls="--", lw=0.8, alpha=0.6)
+        ax.text(sweep.pass_index[-1], h * tooth_frequency_hz, f" {h}x tooth {h * tooth_frequency_hz:.0f} Hz",
+                va="center", fontsize=7)
+        h += 1
+    for b in range(stripes_per_level, int(sweep.pass_index[-1]), stripes_per_level):
+        ax.axvline(b + 0.5, color="0.85", lw=0.5, zorder=0)
+    ax.set_xlabel("pass")
+    ax.set_ylabel("natural frequency (Hz)")
+    ax.set_ylim(0, top)
+    ax.legend(fontsize=7, ncol=3, loc="lower left")
+    ax.set_title(title or "Fixture modes against pass")
+    return _save(fig, path)
+
+
+def participation(path, names, modes, title: str = "") -> Path:
+    """Strain-energy share of each contact (summed over directions) in each mode."""
+    share = modes.contact_participation.sum(axis=2)
+    fig, ax = plt.subplots(figsize=(1 + 0.7 * len(names), 0.5 + 0.45 * share.shape[0]))
+    im = ax.imshow(share, cmap="viridis", vmin=0, vmax=max(share.max(), 1e-12), aspect="auto")
+    ax.set_xticks(range(len(names)), names)
+    ax.set_yticks(range(share.shape[0]), [f"{f:.1f} Hz" for f in modes.frequencies_hz])
+    for i in range(share.shape[0]):
+        for j in range(share.shape[1]):
+            ax.text(j, i, f"{share[i, j]:.2f}", ha="center", va="center", fontsize=7,
+                    color="w" if share[i, j] < 0.6 * share.max() else "k")
+    fig.colorbar(im, ax=ax, label="strain-energy share")
+    ax.set_title(title or "Contact participation per mode")
+    return _save(fig, path)
+
+
+def cutting_force(path, time_s, force_n, revolutions: int = 2, title: str = "") -> Path:
+    """Cutting force on the workpiece over ``revolutions`` revolutions (the paper's Fig. 7)."""
+    n = len(time_s)
+    dt = time_s[1] - time_s[0]
+    t = np.arange(n * revolutions) * dt
+    f = np.tile(force_n, (revolutions, 1))
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for j, name in enumerate("xyz"):
+        if np.any(f[:, j] != 0):
+            ax.plot(t * 1e3, f[:, j], label=f"F_{name}")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("force on the workpiece (N)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Milling force")
+    return _save(fig, path)
+
+
+def contact_motion(path, names, runs, revolutions: int = 2, title: str = "") -> Path:
+    """Dynamic motion at each contact over two revolutions (the paper's Figs. 11-18).
+
+    ``runs``: list of (label, time_s (n_t,), contact_displacement_m (n_t, n_c, 3))."""
+    n_c = len(names)
+    cols = 4
+    rows = int(np.ceil(n_c / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), sharex=True, squeeze=False)
+    for i in range(n_c):
+        ax = axes[i // cols][i % cols]
+        for label, t, d in runs:
+            dt = t[1] - t[0]
+            tt = np.arange(len(t) * revolutions) * dt * 1e3
+            dd = np.tile(d[:, i, :], (revolutions, 1)) * 1e6
+            line = ax.plot(tt, dd[:, 2], lw=1.2, label=f"{label} normal")[0]
+            ax.plot(tt, np.hypot(dd[:, 0], dd[:, 1]), lw=0.8, ls="--", color=line.get_color(),
+                    label=f"{label} |tangential|")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_title(names[i], fontsize=9)
+        ax.grid(True, alpha=0.3)
+        if i % cols == 0:
+            ax.set_ylabel("displacement (um)")
+        if i // cols == rows - 1:
+            ax.set_xlabel("time (ms)")
+    for j in range(n_c, rows * cols):
+        axes[j // cols][j % cols].axis("off")
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(title or "Dynamic motion at the contacts (normal > 0: towards lift-off)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -110,3 +110,123 @@ def write_static(f: h5py.File, sol: StaticSolution, group: str = "static") -> No
     put(g, "friction_utilization", sol.friction_utilization, "1", "|Q| / (mu P)")
     put(g, "equilibrium_residual", sol.equilibrium_residual, "N, N m", "force (3) and moment about the centre of mass (3)")
     put(g, "duality_gap_j", sol.duality_gap_j, "J", "bound on the energy error of the interior-point solution")
+
+
+def write_modal(f: h5py.File, res, spindle=()) -> h5py.Group:
+    """``/modal``: modes of the fixture–workpiece system and the spindle–tool modes."""
+    g = f.create_group("modal")
+    g.attrs["model"] = res.model
+    put(g, "model", res.model, "", "rigid (6 DOF at the centre of mass) or flexible (FE mesh)")
+    put(g, "frequencies_hz", res.modes.frequencies_hz, "Hz")
+    put(g, "damping_ratio", res.modes.damping_ratio, "1", "Rayleigh, zeta = alpha/(2w) + beta w/2")
+    if res.model == "rigid":
+        put(g, "mode_shapes", res.modes.shapes, "m/sqrt(kg), rad/sqrt(kg)",
+            "mass-normalised, (u_x, u_y, u_z, theta_x, theta_y, theta_z) about the current centre of mass")
+    else:
+        put(g, "mode_shapes", res.modes.shapes, "m/sqrt(kg)", "mass-normalised nodal displacements, dof = 3 node + c")
+    put(g, "contact_participation", res.modes.contact_participation, "1",
+        "strain-energy share of each contact spring (x_i, y_i, z_i) per mode; sums to 1")
+    put(g, "contact_stiffness_n_per_m", res.contact_stiffness_n_per_m, "N/m",
+        "series contact springs used, along x_i, y_i, z_i")
+    put(g, "workpiece_stiffness_used_n_per_m", res.workpiece_stiffness_n_per_m, "N/m",
+        "k_w in series in the springs (inf: none; the flexible model's mesh carries it)")
+    if "workpiece_local_stiffness_n_per_m" in res.extras:
+        put(g, "workpiece_local_stiffness_n_per_m", res.extras["workpiece_local_stiffness_n_per_m"], "N/m",
+            "k_w from the FE mesh: unit patch load, other contact patches held")
+    if spindle:
+        s = g.create_group("spindle")
+        put(s, "axis", [a.axis for a in spindle], "")
+        put(s, "natural_frequency_hz", [a.natural_frequency_hz for a in spindle], "Hz")
+        put(s, "stiffness_n_per_m", [a.stiffness_n_per_m for a in spindle], "N/m")
+        put(s, "damping_ratio", [a.damping_ratio for a in spindle], "1")
+        put(s, "mass_kg", [a.mass_kg for a in spindle], "kg")
+    return g
+
+
+def write_modal_sweep(f: h5py.File, sweep, tooth_frequency_hz: float) -> None:
+    g = f.require_group("modal").create_group("sweep")
+    put(g, "pass_index", sweep.pass_index, "1")
+    put(g, "frequencies_hz", sweep.frequencies_hz, "Hz", "rigid modes at the start of each pass")
+    put(g, "mass_kg", sweep.mass_kg, "kg")
+    put(g, "tooth_frequency_hz", tooth_frequency_hz, "Hz")
+
+
+def write_mesh(f: h5py.File, mesh, modes) -> None:
+    """``/mesh``: FE points and hexahedra (VTK order), and nodal mode shapes for ParaView."""
+    g = f.create_group("mesh")
+    put(g, "points_m", mesh.points_m, "m")
+    put(g, "cells", mesh.cells.astype(np.int64), "1", "8-node hexahedra, VTK node order")
+    nodal = modes.shapes.reshape(modes.shapes.shape[0], mesh.n_nodes, 3)
+    put(g, "mode_shapes_nodal", nodal, "m/sqrt(kg)", "(K, n_nodes, 3), the same shapes as /modal/mode_shapes")
+
+
+def write_xdmf(h5_path: str | Path, mesh, modes) -> Path:
+    """XDMF sidecar (``<file>.xdmf``) so ParaView opens the mesh and every mode shape."""
+    h5_name = Path(h5_path).name
+    n_nodes, n_cells = mesh.n_nodes, mesh.cells.shape[0]
+    k = modes.shapes.shape[0]
+    attrs = []
+    for m in range(k):
+        attrs.append(f"""      <Attribute Name="mode {m + 1} ({modes.frequencies_hz[m]:.2f} Hz)" AttributeType="Vector" Center="Node">
+        <DataItem ItemType="HyperSlab" Dimensions="{n_nodes} 3" Type="HyperSlab">
+          <DataItem Dimensions="3 3" Format="XML">{m} 0 0 1 1 1 1 {n_nodes} 3</DataItem>
+          <DataItem Dimensions="{k} {n_nodes} 3" NumberType="Float" Precision="8" Format="HDF">{h5_name}:/mesh/mode_shapes_nodal</DataItem>
+        </DataItem>
+      </Attribute>""")
+    text = f"""<?xml version="1.0" ?>
+<Xdmf Version="3.0">
+  <Domain>
+    <Grid Name="workpiece" GridType="Uniform">
+      <Topology TopologyType="Hexahedron" NumberOfElements="{n_cells}">
+        <DataItem Dimensions="{n_cells} 8" NumberType="Int" Precision="8" Format="HDF">{h5_name}:/mesh/cells</DataItem>
+      </Topology>
+      <Geometry GeometryType="XYZ">
+        <DataItem Dimensions="{n_nodes} 3" NumberType="Float" Precision="8" Format="HDF">{h5_name}:/mesh/points_m</DataItem>
+      </Geometry>
+{chr(10).join(attrs)}
+    </Grid>
+  </Domain>
+</Xdmf>
+"""
+    out = Path(h5_path).with_suffix(".xdmf")
+    with atomic_path(out) as tmp:
+        tmp.write_text(text)
+    return out
+
+
+def write_simulate(f: h5py.File, setup, dyn, resp, tooth_frequency_hz: float, clamp_forces_n) -> h5py.Group:
+    """``/simulate``: steady response over one revolution at each sampled tool position."""
+    g = f.create_group("simulate")
+    n_pos = setup.n_positions
+    put(g, "clamp_forces_n", clamp_forces_n, "N")
+    put(g, "tool_position_m", setup.tool_position_m, "m", "cutting point (tool axis, mid axial depth)")
+    put(g, "front_m", setup.fronts_m, "m", "cut-front coordinate along the feed axis")
+    put(g, "time_s", setup.time_s, "s", "one spindle revolution")
+    put(g, "tooth_frequency_hz", tooth_frequency_hz, "Hz")
+    put(g, "harmonic_index", setup.harmonic_index, "1", "spindle-frequency multiples in the steady response")
+    put(g, "cutting_force_n", np.broadcast_to(setup.force_n, (n_pos,) + setup.force_n.shape), "N",
+        "kinematic force on the workpiece, workpiece frame")
+    put(g, "workpiece_displacement", resp.displacement, "m, rad",
+        "(u_x, u_y, u_z, theta_x, theta_y, theta_z) about the current centre of mass")
+    put(g, "workpiece_acceleration", resp.acceleration, "m/s^2, rad/s^2")
+    put(g, "contact_displacement_m", resp.contact_displacement_m, "m",
+        "dynamic d_i in the local frames (index 2 normal; > 0 towards lift-off)")
+    put(g, "contact_force_n", resp.contact_force_n, "N", "static + dynamic (Q_x, Q_y, P), local frames")
+    put(g, "static_normal_force_n", np.stack([s.normal_force_n for s in dyn.static]), "N",
+        "static preload at each sampled position")
+    put(g, "contact_stiffness_n_per_m", dyn.contact_stiffness_n_per_m, "N/m")
+    put(g, "mass_kg", [m.mass_kg for m in setup.masses], "kg")
+    put(g, "center_of_mass_m", np.array([m.center_of_mass_m for m in setup.masses]), "m")
+    return g
+
+
+def write_time_domain(f: h5py.File, td) -> None:
+    g = f.require_group("simulate").create_group("time_domain")
+    put(g, "time_s", td.time_s, "s")
+    put(g, "steps_per_tooth", td.steps_per_tooth, "1")
+    put(g, "front_m", td.front_m, "m")
+    put(g, "position_index", td.position_index, "1", "sampled position whose dynamics is in force")
+    put(g, "cutting_force_n", td.cutting_force_n, "N", "on the workpiece, workpiece frame, regenerative chip")
+    put(g, "workpiece_displacement", td.displacement, "m, rad")
+    put(g, "tool_displacement_m", td.tool_displacement_m, "m", "spindle-tool, workpiece axes")
+    put(g, "contact_displacement_m", td.contact_displacement_m, "m", "local frames")

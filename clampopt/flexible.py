@@ -1,0 +1,113 @@
+"""Flexible (finite-element) workpiece on its contact springs (MODEL.md Section 4; the
+paper's workpiece FEM, Section 2.1.2).
+
+The block is meshed with 8-node hexahedra (``clampopt.mesh``), aligned with the pocket
+outline and with the boundary of the region removed before the pass, so that deleting the
+elements whose centres lie in the removed region reproduces the exact removed volume. Each contact
+spring (Hertz and element in series, linearised at the static preload; no ``k_w``, since the
+mesh carries the workpiece's compliance) is attached to the surface nodes of a square patch
+through a distributing coupling ``u_c = T_i u``: its stiffness adds
+``T_i^T R_i^T diag(k_i) R_i T_i``. The workpiece's local stiffness at a contact (the ``k_w`` of
+the rigid model) is the patch stiffness under a unit patch load with the other patches held.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import mesh as fe
+from .config import Study
+from .dynamics import Modes
+
+
+@dataclass(frozen=True)
+class FlexibleWorkpiece:
+    """Mesh, mesh matrices and contact couplings of the workpiece at one pass."""
+
+    mesh: fe.HexMesh
+    stiffness: sp.csr_matrix  # workpiece only (no contact springs), N/m
+    mass: sp.csr_matrix  # consistent mass, kg
+    couplings: tuple  # (3, n_dof) per contact, u_c = T u (global components)
+    element_size_m: float
+    patch_half_size_m: float
+
+    @property
+    def n_dof(self) -> int:
+        return self.mesh.n_dof
+
+
+def mesh_breaks(study: Study, pass_index: int) -> tuple:
+    """Grid lines through the pocket outline, the boundaries of the region removed before
+    pass ``k`` (its level's planes and its stripe's edge) and the contact points, so that the
+    deleted elements reproduce the removed volume exactly and contact patches sit on nodes."""
+    tp = study.workpiece.tool_path
+    breaks = [set(), set(), set()]
+    boxes = [tp.pocket] + [tp.stripe_box(j) for j in sorted({max(pass_index - 1, 1), pass_index})]
+    for box in boxes:
+        for axis in range(3):
+            breaks[axis].update([box.lower_m[axis], box.upper_m[axis]])
+    for p in study.fixture.positions_m:
+        for axis in range(3):
+            breaks[axis].add(p[axis])
+    # merge coordinates closer than a nanometre (the same plane computed two ways)
+    return tuple(tuple(sorted({round(v, 9) for v in b})) for b in breaks)
+
+
+def flexible_workpiece(study: Study, pass_index: int, element_size_m: float | None = None,
+                       patch_half_size_m: float | None = None) -> FlexibleWorkpiece:
+    """Build the FE workpiece at the start of pass ``k`` (passes ``1..k-1`` deleted)."""
+    spec = study.spec.analysis.flexible
+    h = element_size_m if element_size_m is not None else spec.element_size_mm * 1e-3
+    half = patch_half_size_m if patch_half_size_m is not None else spec.patch_half_size_mm * 1e-3
+    block = study.workpiece.block
+    mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(study, pass_index))
+    removed = study.workpiece.tool_path.removed_boxes(pass_index)
+    if removed:
+        mesh, _ = fe.remove_elements(mesh, [(b.lower_m, b.upper_m) for b in removed])
+    mat = study.spec.workpiece.material
+    k = fe.assemble_stiffness(mesh, mat.youngs_modulus_gpa * 1e9, mat.poisson_ratio)
+    m = fe.assemble_mass(mesh, mat.density_kg_per_m3)
+    couplings = []
+    for p, n in zip(study.fixture.positions_m, study.fixture.normals):
+        nodes, weights = fe.patch_coupling(mesh, p, n, half)
+        couplings.append(fe.coupling_matrix(mesh.n_dof, nodes, weights))
+    return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half)
+
+
+def contact_spring_matrix(work: FlexibleWorkpiece, frames: np.ndarray, contact_stiffness_n_per_m) -> sp.csr_matrix:
+    """Sum over contacts of ``T_i^T R_i^T diag(k_i) R_i T_i`` (sparse, n_dof x n_dof)."""
+    total = sp.csr_matrix((work.n_dof, work.n_dof))
+    for t, r, k in zip(work.couplings, frames, np.asarray(contact_stiffness_n_per_m, float)):
+        kg = r.T @ np.diag(k) @ r  # global 3x3
+        total = total + t.T @ sp.csr_matrix(kg) @ t
+    return total.tocsr()
+
+
+def local_stiffness(work: FlexibleWorkpiece, frames: np.ndarray) -> np.ndarray:
+    """Workpiece local stiffness k_w (n_c, 3) along each contact's local axes: the patch
+    translation under a unit patch load, the other patches held rigidly."""
+    return fe.workpiece_local_stiffness(work.stiffness, list(work.couplings), frames, points_m=work.mesh.points_m)
+
+
+def flexible_modes(work: FlexibleWorkpiece, frames: np.ndarray, contact_stiffness_n_per_m, damping,
+                   n_modes: int) -> Modes:
+    """Lowest modes of the meshed workpiece on its contact springs (sparse shift-invert).
+
+    Contact participation is each contact spring's share of the mode's total strain energy
+    (``w^2`` for a mass-normalised mode); the remainder is the workpiece's own strain energy."""
+    k_c = contact_spring_matrix(work, frames, contact_stiffness_n_per_m)
+    res = fe.modes(work.stiffness + k_c, work.mass, n_modes, points_m=work.mesh.points_m)
+    omega = 2 * np.pi * np.maximum(res.frequencies_hz, 0.0)
+    shapes = res.shapes.T  # (K, n_dof)
+    k = np.asarray(contact_stiffness_n_per_m, float)
+    part = np.empty((shapes.shape[0], len(work.couplings), 3))
+    for i, (t, r) in enumerate(zip(work.couplings, frames)):
+        d = (r @ (t @ shapes.T)).T  # (K, 3) local contact displacement
+        part[:, i, :] = k[i] * d * d
+    part /= np.maximum(omega**2, 1e-300)[:, None, None]
+    idx = np.argmax(np.abs(shapes), axis=1)
+    shapes = shapes * np.sign(shapes[np.arange(len(idx)), idx])[:, None]
+    return Modes(res.frequencies_hz, damping.ratio(omega), shapes, part)
