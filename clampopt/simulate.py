@@ -1,0 +1,413 @@
+"""Forced vibration of the fixtured workpiece over a pass (MODEL.md Sections 4-6, 9).
+
+Two routes:
+
+* **Steady state** (the optimiser's route): in a chatter-free cut the steady response is
+  periodic and the regenerative chip term vanishes, so the response is the kinematic force's
+  harmonics times the frequency response ``H(k w) = (K - (k w)^2 M + i k w C)^-1``, at each
+  sampled tool position with that moment's mass properties and contact preloads.
+* **Time domain**: the coupled workpiece + spindle–tool state equation, integrated with its
+  exact discretisation over a fixed step ``T / N_s`` (first-order-hold on the force), with
+  the chip thickness regenerated over the tooth period (a whole number of steps) and an
+  entry transient.
+
+Everything that does not depend on the clamp forces (geometry, mass properties, force
+harmonics, wrench matrices) is computed once per pass in :class:`PassSetup`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from .config import Study
+from .cutting import (axial_slices, engagement_angles, pass_frame, revolution_times,
+                      workpiece_cutting_force)
+from .dynamics import contact_stiffness_matrix, mass_matrix
+from .fixture import wrench_matrix
+from .geometry import MassProperties
+from .statics import StaticSolution, solve_static, static_problem
+
+
+def skew(v) -> np.ndarray:
+    """Cross-product matrix [v]x with [v]x w = v x w; vectorised over leading axes."""
+    v = np.asarray(v, float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def point_map(arm_m) -> np.ndarray:
+    """(3, 6) map of a rigid motion (u, theta) to the displacement of a point at ``arm``
+    from the centre of mass: u + theta x arm = [I, -[arm]x] q. Its transpose maps a force at
+    the point to the generalised force [F ; arm x F]."""
+    arm = np.asarray(arm_m, float)
+    return np.concatenate([np.broadcast_to(np.eye(3), arm.shape[:-1] + (3, 3)), -skew(arm)], axis=-1)
+
+
+@dataclass(frozen=True)
+class PassSetup:
+    """Clamp-force independent data of one pass, at ``n_pos`` sampled tool positions."""
+
+    pass_index: int
+    fronts_m: np.ndarray  # (n_pos,) cut-front coordinate along the feed axis
+    tool_position_m: np.ndarray  # (n_pos, 3) cutting point
+    masses: tuple  # MassProperties per position
+    mass_matrix: np.ndarray  # (n_pos, 6, 6)
+    wrench: np.ndarray  # (n_pos, 6, 3 n_c), about each position's centre of mass
+    problems: tuple  # StaticProblem per position
+    time_s: np.ndarray  # (n_t,) one spindle revolution
+    force_n: np.ndarray  # (n_t, 3) kinematic force on the workpiece, workpiece frame
+    generalized_force: np.ndarray  # (n_pos, n_t, 6) about the centre of mass
+    harmonic_index: np.ndarray  # (n_h,) spindle-frequency multiples kept (0 = mean)
+    force_harmonics: np.ndarray  # (n_pos, n_h, 6) complex, rfft coefficients / n_t
+    spindle_omega_rad_per_s: float
+    axial_depth_m: float
+
+    @property
+    def n_positions(self) -> int:
+        return len(self.fronts_m)
+
+
+def pass_setup(study: Study, pass_index: int, spacing_m: float | None = None,
+               steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
+    """Precompute a pass: sampled positions (start and end included, spacing at most
+    ``spacing_m``), mass properties, wrenches, kinematic force and its harmonics."""
+    spec = study.spec.analysis
+    spacing = spacing_m if spacing_m is not None else spec.sample_spacing_mm * 1e-3
+    n_s = steps_per_tooth or spec.steps_per_tooth
+    n_harm = harmonics or spec.harmonics
+    tp = study.workpiece.tool_path
+    fronts = tp.fronts_m(spacing)
+    stripe = tp.stripe_box(pass_index)
+    depth = min(study.cutting.axial_depth_m, float(stripe.size_m[2]))
+    points = np.array([tp.tool_point_m(pass_index, s) for s in fronts])
+    masses = tuple(study.workpiece.at_pass(pass_index, s) for s in fronts)
+    fx = study.fixture
+    wr = np.stack([wrench_matrix(fx.positions_m, fx.frames, m.center_of_mass_m) for m in masses])
+    problems = tuple(static_problem(fx, m, study.gravity_m_per_s2) for m in masses)
+    t = revolution_times(study.cutting, n_s)
+    force = workpiece_cutting_force(study, t, depth)
+    arms = points - np.array([m.center_of_mass_m for m in masses])
+    gen = np.einsum("pij,ti->ptj", point_map(arms), force)  # (n_pos, n_t, 6)
+    spectrum = np.fft.rfft(gen, axis=1) / len(t)
+    n_teeth = study.cutting.flutes
+    has_runout = bool(np.any(study.cutting.runout_m != 0))
+    step = 1 if has_runout else n_teeth
+    idx = np.arange(0, min(n_harm * n_teeth, spectrum.shape[1] - 1) + 1, step)
+    return PassSetup(
+        pass_index=pass_index,
+        fronts_m=fronts,
+        tool_position_m=points,
+        masses=masses,
+        mass_matrix=np.stack([mass_matrix(m) for m in masses]),
+        wrench=wr,
+        problems=problems,
+        time_s=t,
+        force_n=force,
+        generalized_force=gen,
+        harmonic_index=idx,
+        force_harmonics=spectrum[:, idx, :],
+        spindle_omega_rad_per_s=2 * np.pi * study.cutting.spindle_speed_rpm / 60.0,
+        axial_depth_m=depth,
+    )
+
+
+def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> list[StaticSolution]:
+    """Static solutions at every sampled position.
+
+    Along a pass only the weight changes (by the material of one stripe, under 0.1 % of it
+    in the example), smoothly with the cut-front position, so by default the contact forces
+    are solved exactly at the start and the end of the pass and linearly interpolated in
+    between: force equilibrium stays exact (the mass is linear in the front position), the
+    moment residual is second order (the removed part's centroid moves with the front);
+    tests bound both against exact solves. ``exact=True`` solves at each position."""
+    fc = np.asarray(clamp_forces_n, float)
+    if exact or setup.n_positions <= 2:
+        out, warm = [], None
+        for pr in setup.problems:
+            warm = solve_static(pr, fc, warm_start=warm)
+            out.append(warm)
+        return out
+    first = solve_static(setup.problems[0], fc)
+    last = solve_static(setup.problems[-1], fc, warm_start=first)
+    s = (setup.fronts_m - setup.fronts_m[0]) / (setup.fronts_m[-1] - setup.fronts_m[0])
+    return [_blend(first, last, w, pr) for w, pr in zip(s, setup.problems)]
+
+
+def _blend(a: StaticSolution, b: StaticSolution, w: float, problem) -> StaticSolution:
+    if w == 0.0:
+        return a
+    if w == 1.0:
+        return b
+    laws = problem.laws
+    p = (1 - w) * a.normal_force_n + w * b.normal_force_n
+    q = (1 - w) * a.tangential_force_n + w * b.tangential_force_n
+    k = laws.stiffness_n_per_m(p)
+    x = np.column_stack([q, p])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fric = np.where(laws.friction_coefficient > 0,
+                        np.linalg.norm(q, axis=1) / (laws.friction_coefficient * p), 0.0)
+    from .statics import energy
+
+    return StaticSolution(
+        clamp_forces_n=a.clamp_forces_n, normal_force_n=p, tangential_force_n=q,
+        normal_approach_m=laws.normal_approach_m(p), tangential_deformation_m=q / k[:, :2],
+        stiffness_n_per_m=k, complementary_energy_j=energy(laws, x), yield_utilization=p / laws.yield_force_n,
+        friction_utilization=fric, equilibrium_residual=problem.wrench @ x.ravel() + problem.gravity_wrench,
+        newton_steps=0, duality_gap_j=max(a.duality_gap_j, b.duality_gap_j))
+
+
+@dataclass(frozen=True)
+class PassDynamics:
+    """Linearised dynamics at each sampled position for one set of clamp forces."""
+
+    static: list  # StaticSolution per position
+    contact_stiffness_n_per_m: np.ndarray  # (n_pos, n_c, 3)
+    stiffness_matrix: np.ndarray  # (n_pos, 6, 6)
+    damping_matrix: np.ndarray  # (n_pos, 6, 6)
+
+
+def pass_dynamics(study: Study, setup: PassSetup, clamp_forces_n, statics=None,
+                  quasi_static: bool = False) -> PassDynamics:
+    statics = statics if statics is not None else static_along_pass(setup, clamp_forces_n)
+    k = np.stack([s.stiffness_n_per_m for s in statics])
+    kk = np.stack([contact_stiffness_matrix(w, kc) for w, kc in zip(setup.wrench, k)])
+    c = study.damping.alpha_per_s * setup.mass_matrix + study.damping.beta_s * kk
+    return PassDynamics(statics, k, kk, c)
+
+
+@dataclass(frozen=True)
+class SteadyResponse:
+    """Periodic steady response over one revolution at each sampled position."""
+
+    time_s: np.ndarray  # (n_t,)
+    displacement: np.ndarray  # (n_pos, n_t, 6) q = (u, theta) about the centre of mass
+    acceleration: np.ndarray  # (n_pos, n_t, 6)
+    contact_displacement_m: np.ndarray  # (n_pos, n_t, n_c, 3) d_i in the local frames
+    contact_force_n: np.ndarray  # (n_pos, n_t, n_c, 3) static + dynamic (Q_x, Q_y, P)
+
+
+def steady_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = False) -> SteadyResponse:
+    """q(t) = sum_k H(k W) G_k e^(i k W t) (MODEL.md Section 6); ``quasi_static`` drops
+    inertia and damping (q = K^-1 G(t)), the analysis the paper criticises."""
+    omega = setup.spindle_omega_rad_per_s * setup.harmonic_index  # (n_h,)
+    m, k, c = setup.mass_matrix, dyn.stiffness_matrix, dyn.damping_matrix
+    if quasi_static:
+        dyn_mat = np.broadcast_to(k[:, None], (k.shape[0], len(omega), 6, 6)).astype(complex)
+    else:
+        dyn_mat = (k[:, None] - (omega**2)[None, :, None, None] * m[:, None]
+                   + 1j * omega[None, :, None, None] * c[:, None])
+    qh = np.linalg.solve(dyn_mat, setup.force_harmonics[..., None])[..., 0]  # (n_pos, n_h, 6)
+    n_t = len(setup.time_s)
+    full = np.zeros((qh.shape[0], n_t // 2 + 1, 6), complex)
+    full[:, setup.harmonic_index] = qh
+    q = np.fft.irfft(full * n_t, n=n_t, axis=1)
+    full_acc = np.zeros_like(full)
+    full_acc[:, setup.harmonic_index] = -(omega**2)[None, :, None] * qh
+    acc = np.zeros_like(q) if quasi_static else np.fft.irfft(full_acc * n_t, n=n_t, axis=1)
+    n_c = dyn.contact_stiffness_n_per_m.shape[1]
+    d = np.einsum("ptj,pjk->ptk", q, setup.wrench).reshape(q.shape[0], n_t, n_c, 3)
+    static = np.stack([s.forces for s in dyn.static])  # (n_pos, n_c, 3)
+    forces = static[:, None] - dyn.contact_stiffness_n_per_m[:, None] * d
+    return SteadyResponse(setup.time_s, q, acc, d, forces)
+
+
+# --------------------------------------------------------------------------- time domain
+
+
+@dataclass(frozen=True)
+class TimeDomainResult:
+    time_s: np.ndarray  # (n,)
+    position_index: np.ndarray  # (n,) which sampled position's dynamics was in force
+    front_m: np.ndarray  # (n,) cut-front coordinate
+    cutting_force_n: np.ndarray  # (n, 3) on the workpiece, workpiece frame
+    displacement: np.ndarray  # (n, 6) workpiece q
+    tool_displacement_m: np.ndarray  # (n, n_axes) spindle-tool, workpiece axes
+    contact_displacement_m: np.ndarray  # (n, n_c, 3)
+    steps_per_tooth: int
+
+
+def _state_matrices(m, k, c, spindle, arm, frame_rot, dt):
+    """Continuous state equation of workpiece (6 DOF) + tool (n_a axes) driven by the force on
+    the tool F (pass frame, 3): the workpiece gets -F at the cutting point."""
+    n_a = len(spindle)
+    n = 6 + n_a
+    mm = np.zeros((n, n))
+    kk = np.zeros((n, n))
+    cc = np.zeros((n, n))
+    mm[:6, :6], kk[:6, :6], cc[:6, :6] = m, k, c
+    for j, ax in enumerate(spindle):
+        mm[6 + j, 6 + j] = ax.mass_kg
+        kk[6 + j, 6 + j] = ax.stiffness_n_per_m
+        cc[6 + j, 6 + j] = ax.damping_n_s_per_m
+    # force input: tool force F_pass (3) -> workpiece frame R^T F -> generalised
+    f_wp = frame_rot.T  # (3,3) pass -> workpiece
+    b_force = np.zeros((n, 3))
+    b_force[:6] = -point_map(arm).T @ f_wp
+    axes_index = {"x": 0, "y": 1, "z": 2}
+    for j, ax in enumerate(spindle):
+        b_force[6 + j] = f_wp[axes_index[ax.axis]]
+    minv = np.linalg.inv(mm)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -minv @ kk
+    a[n:, n:] = -minv @ cc
+    b = np.zeros((2 * n, 3))
+    b[n:] = minv @ b_force
+    # exact discretisation with first-order hold: expm of the augmented matrix
+    big = np.zeros((2 * n + 6, 2 * n + 6))
+    big[: 2 * n, : 2 * n] = a * dt
+    big[: 2 * n, 2 * n: 2 * n + 3] = b * dt
+    big[2 * n: 2 * n + 3, 2 * n + 3:] = np.eye(3)
+    e = scipy.linalg.expm(big)
+    phi = e[: 2 * n, : 2 * n]
+    gamma1 = e[: 2 * n, 2 * n + 3:]
+    gamma0 = e[: 2 * n, 2 * n: 2 * n + 3] - gamma1
+    # relative displacement r = tool - workpiece at the cutting point, pass frame (x, y)
+    rel = np.zeros((2, 2 * n))
+    wp_point = frame_rot @ point_map(arm)  # (3, 6) pass-frame displacement of the cut point
+    rel[:, :6] = -wp_point[:2]
+    for j, ax in enumerate(spindle):
+        rel[:, 6 + j] = frame_rot[:2, axes_index[ax.axis]]
+    return phi, gamma0, gamma1, rel
+
+
+@njit(cache=True)
+def _tool_force(phi0, feed, n_teeth, dz, lag, phi_st, phi_ex, runout, kt, kr, ka, kte, kre, kae, helix,
+                scale, rx, ry, out):
+    """Force on the tool (pass frame) at spindle angle phi0 with regenerative offset (rx, ry)."""
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    two_pi = 2.0 * np.pi
+    for s in range(dz.shape[0]):
+        for j in range(n_teeth):
+            phi = phi0 + two_pi * j / n_teeth - lag[s]
+            ang = phi % two_pi
+            if ang < phi_st or ang > phi_ex:
+                continue
+            sn = np.sin(phi)
+            cs = np.cos(phi)
+            h = feed * sn + runout[j] + rx * sn + ry * cs
+            if h < 0.0:
+                h = 0.0
+            ft = (kt * h + kte) * dz[s] * scale
+            fr = (kr * h + kre) * dz[s] * scale
+            out[0] += -ft * cs - fr * sn
+            out[1] += ft * sn - fr * cs
+            if helix:
+                out[2] += (ka * h + kae) * dz[s] * scale
+
+
+@njit(cache=True)
+def _integrate(x0, phis, gam0s, gam1s, rels, seg, n_steps, delay, dt, omega, feed, n_teeth, dz, lag, phi_st,
+               phi_ex, runout, kt, kr, ka, kte, kre, kae, helix, ramp_steps, regen):
+    """Fixed-step exact-discretisation integration with the delayed chip thickness."""
+    ns = x0.shape[0]
+    xs = np.zeros((n_steps + 1, ns))
+    forces = np.zeros((n_steps + 1, 3))
+    rbuf = np.zeros((n_steps + 1, 2))
+    x = x0.copy()
+    xs[0] = x
+    f0 = np.zeros(3)
+    f1 = np.zeros(3)
+    for n in range(n_steps + 1):
+        p = seg[n]
+        r = rels[p] @ x
+        rbuf[n] = r
+        if n == 0:
+            scale = min(1.0, 1.0 / ramp_steps) if ramp_steps > 0 else 1.0
+            rx = 0.0
+            ry = 0.0
+            _tool_force(omega * n * dt, feed, n_teeth, dz, lag, phi_st, phi_ex, runout, kt, kr, ka, kte, kre, kae,
+                        helix, scale, rx, ry, f0)
+            forces[0] = f0
+        if n == n_steps:
+            break
+        # predictor for the force at the end of the step
+        xp = phis[p] @ x + gam0s[p] @ f0
+        rp = rels[p] @ xp
+        m = n + 1
+        if regen and m - delay >= 0:
+            rx = rp[0] - rbuf[m - delay, 0]
+            ry = rp[1] - rbuf[m - delay, 1]
+        else:
+            rx = 0.0
+            ry = 0.0
+        scale = min(1.0, (m + 1.0) / ramp_steps) if ramp_steps > 0 else 1.0
+        _tool_force(omega * m * dt, feed, n_teeth, dz, lag, phi_st, phi_ex, runout, kt, kr, ka, kte, kre, kae,
+                    helix, scale, rx, ry, f1)
+        x = phis[p] @ x + gam0s[p] @ f0 + gam1s[p] @ f1
+        xs[m] = x
+        # correct the end force with the corrected state (one corrector pass)
+        r = rels[p] @ x
+        if regen and m - delay >= 0:
+            rx = r[0] - rbuf[m - delay, 0]
+            ry = r[1] - rbuf[m - delay, 1]
+        _tool_force(omega * m * dt, feed, n_teeth, dz, lag, phi_st, phi_ex, runout, kt, kr, ka, kte, kre, kae,
+                    helix, scale, rx, ry, f1)
+        forces[m] = f1
+        f0[:] = f1
+    return xs, forces
+
+
+def time_domain(study: Study, setup: PassSetup, dyn: PassDynamics, steps_per_tooth: int | None = None,
+                revolutions_per_position: float | None = None, entry: bool = True,
+                regenerative: bool = True) -> TimeDomainResult:
+    """Transient simulation of the coupled workpiece + spindle–tool system.
+
+    ``revolutions_per_position=None``: the whole pass in real time (the tool moves at the
+    feed rate; the dynamics of the nearest sampled position ahead are in force).
+    A number: dwell that many revolutions at each sampled position instead (the tool does
+    not advance within a dwell), which is how the steady state is checked."""
+    cut = study.cutting
+    n_s = steps_per_tooth or study.spec.analysis.steps_per_tooth
+    dt = cut.tooth_period_s / n_s
+    frame = pass_frame(study.spec.tool_path.pass_direction, study.spec.tool_path.stripe_direction,
+                       cut.down_milling).rotation
+    mats = [
+        _state_matrices(setup.mass_matrix[p], dyn.stiffness_matrix[p], dyn.damping_matrix[p], study.spindle,
+                        setup.tool_position_m[p] - setup.masses[p].center_of_mass_m, frame, dt)
+        for p in range(setup.n_positions)
+    ]
+    phis = np.stack([m[0] for m in mats])
+    gam0 = np.stack([m[1] for m in mats])
+    gam1 = np.stack([m[2] for m in mats])
+    rels = np.stack([m[3] for m in mats])
+    if revolutions_per_position is None:
+        length = abs(setup.fronts_m[-1] - setup.fronts_m[0])
+        n_steps = int(np.ceil(length / cut.feed_rate_m_per_s / dt))
+        t = np.arange(n_steps + 1) * dt
+        fronts = setup.fronts_m[0] + np.sign(setup.fronts_m[-1] - setup.fronts_m[0]) * cut.feed_rate_m_per_s * t
+        travelled = np.abs(fronts - setup.fronts_m[0])
+        seg = np.minimum(np.searchsorted(np.abs(setup.fronts_m - setup.fronts_m[0]), travelled - 1e-12),
+                         setup.n_positions - 1)
+    else:
+        per = int(round(revolutions_per_position * cut.flutes * n_s))
+        n_steps = per * setup.n_positions - 1
+        t = np.arange(n_steps + 1) * dt
+        seg = np.minimum(np.arange(n_steps + 1) // per, setup.n_positions - 1)
+        fronts = setup.fronts_m[seg]
+    ramp = int(round(cut.diameter_m / 2 / cut.feed_rate_m_per_s / dt)) if entry else 0
+    dz, lag = axial_slices(cut, setup.axial_depth_m)
+    phi_st, phi_ex = engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)
+    runout = cut.runout_m - np.roll(cut.runout_m, 1)
+    ns = phis.shape[1]
+    xs, f_tool = _integrate(
+        np.zeros(ns), phis, gam0, gam1, rels, seg.astype(np.int64), n_steps, n_s, dt,
+        2 * np.pi * cut.spindle_speed_rpm / 60.0, cut.feed_per_tooth_m, cut.flutes, dz, lag, phi_st, phi_ex,
+        runout, cut.k_tc_pa, cut.k_rc_pa, cut.k_ac_pa, cut.k_te_n_per_m, cut.k_re_n_per_m, cut.k_ae_n_per_m,
+        cut.helix_model, ramp, regenerative)
+    n_dof = ns // 2
+    q = xs[:, :6]
+    n_c = dyn.contact_stiffness_n_per_m.shape[1]
+    d = np.einsum("tj,tjk->tk", q, setup.wrench[seg]).reshape(len(t), n_c, 3)
+    return TimeDomainResult(
+        time_s=t, position_index=seg, front_m=fronts, cutting_force_n=-(f_tool @ frame),
+        displacement=q, tool_displacement_m=xs[:, 6:n_dof], contact_displacement_m=d, steps_per_tooth=n_s)
