@@ -66,10 +66,31 @@ def bench_modal(study) -> None:
               f"(element {work.element_size_m * 1e3:g} mm, {len(res.modes.frequencies_hz)} modes, k_w included)")
 
 
+def bench_simulate(study) -> None:
+    from clampopt.simulate import pass_dynamics, pass_setup, static_along_pass, steady_response, time_domain
+
+    setup = pass_setup(study, 1)
+    forces = [6830, 4330]
+    statics = static_along_pass(setup, forces)
+    excl = median_ms(lambda: steady_response(setup, pass_dynamics(study, setup, forces, statics=statics)), 30)
+    incl = median_ms(lambda: steady_response(setup, pass_dynamics(study, setup, forces)), 30)
+    dyn = pass_dynamics(study, setup, forces)
+    time_domain(study, setup, dyn, revolutions_per_position=1)  # JIT warm-up
+    t0 = time.perf_counter()
+    td = time_domain(study, setup, dyn)
+    t_td = time.perf_counter() - t0
+    print(f"forced vibration, pass 1 ({setup.n_positions} tool positions, {len(setup.time_s)} samples/rev, "
+          f"{len(setup.harmonic_index)} harmonics):")
+    print(f"  steady-state pass, static excluded        {excl:9.2f} ms median")
+    print(f"  steady-state pass, static included        {incl:9.2f} ms median")
+    print(f"  time domain, whole pass ({len(td.time_s)} steps)    {t_td:9.2f} s")
+
+
 def main() -> None:
     study = load_config(ROOT / "configs" / "pocket.yaml")
     bench_static(study)
     bench_modal(study)
+    bench_simulate(study)
 
 
 if __name__ == "__main__":

@@ -244,7 +244,7 @@ def simulate(config: Path = ConfigArg,
         path = Path(output or results.default_path(study, k, "simulate"))
         with results.result_file(path, study, "simulate", k) as f:
             results.write_workpiece(f, setup.masses[0])
-            results.write_static(f, dyn.static[0])
+            results.write_static(f, dyn.static.first)
             results.write_simulate(f, setup, dyn, resp, study.cutting.tooth_frequency_hz, forces)
             if td is not None:
                 results.write_time_domain(f, td)
@@ -258,7 +258,7 @@ def simulate(config: Path = ConfigArg,
         for i, name in enumerate(fx.names):
             rows.append([name, f"{d[..., i, 2].max() * 1e6:.2f}", f"{d[..., i, 2].min() * 1e6:.2f}",
                          f"{np.hypot(d[..., i, 0], d[..., i, 1]).max() * 1e6:.2f}",
-                         f"{dyn.static[0].normal_approach_m[i] * 1e6:.2f}",
+                         f"{dyn.static.normal_approach_m[0, i] * 1e6:.2f}",
                          f"{resp.contact_force_n[..., i, 2].min():.1f}"])
         typer.echo(_table(["contact", "max d_z (um)", "min d_z (um)", "max |d_t| (um)", "static delta_z (um)",
                            "min P(t) linear (N)"], rows))

@@ -212,8 +212,8 @@ def write_simulate(f: h5py.File, setup, dyn, resp, tooth_frequency_hz: float, cl
     put(g, "contact_displacement_m", resp.contact_displacement_m, "m",
         "dynamic d_i in the local frames (index 2 normal; > 0 towards lift-off)")
     put(g, "contact_force_n", resp.contact_force_n, "N", "static + dynamic (Q_x, Q_y, P), local frames")
-    put(g, "static_normal_force_n", np.stack([s.normal_force_n for s in dyn.static]), "N",
-        "static preload at each sampled position")
+    put(g, "static_normal_force_n", dyn.static.normal_force_n, "N", "static preload at each sampled position")
+    put(g, "static_tangential_force_n", dyn.static.tangential_force_n, "N")
     put(g, "contact_stiffness_n_per_m", dyn.contact_stiffness_n_per_m, "N/m")
     put(g, "mass_kg", [m.mass_kg for m in setup.masses], "kg")
     put(g, "center_of_mass_m", np.array([m.center_of_mass_m for m in setup.masses]), "m")

@@ -118,8 +118,28 @@ def pass_setup(study: Study, pass_index: int, spacing_m: float | None = None,
     )
 
 
-def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> list[StaticSolution]:
-    """Static solutions at every sampled position.
+@dataclass(frozen=True)
+class PassStatics:
+    """Static contact state at every sampled position (arrays over positions)."""
+
+    normal_force_n: np.ndarray  # (n_pos, n_c)
+    tangential_force_n: np.ndarray  # (n_pos, n_c, 2)
+    normal_approach_m: np.ndarray  # (n_pos, n_c)
+    stiffness_n_per_m: np.ndarray  # (n_pos, n_c, 3)
+    solutions: tuple  # StaticSolution objects where solved exactly (start, end, or all)
+
+    @property
+    def forces(self) -> np.ndarray:
+        """(n_pos, n_c, 3) local static forces (Q_x, Q_y, P)."""
+        return np.concatenate([self.tangential_force_n, self.normal_force_n[..., None]], axis=-1)
+
+    @property
+    def first(self):
+        return self.solutions[0]
+
+
+def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> PassStatics:
+    """Static contact forces at every sampled position.
 
     Along a pass only the weight changes (by the material of one stripe, under 0.1 % of it
     in the example), smoothly with the cut-front position, so by default the contact forces
@@ -128,56 +148,46 @@ def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> 
     moment residual is second order (the removed part's centroid moves with the front);
     tests bound both against exact solves. ``exact=True`` solves at each position."""
     fc = np.asarray(clamp_forces_n, float)
+    laws = setup.problems[0].laws
     if exact or setup.n_positions <= 2:
-        out, warm = [], None
+        sols, warm = [], None
         for pr in setup.problems:
             warm = solve_static(pr, fc, warm_start=warm)
-            out.append(warm)
-        return out
-    first = solve_static(setup.problems[0], fc)
-    last = solve_static(setup.problems[-1], fc, warm_start=first)
-    s = (setup.fronts_m - setup.fronts_m[0]) / (setup.fronts_m[-1] - setup.fronts_m[0])
-    return [_blend(first, last, w, pr) for w, pr in zip(s, setup.problems)]
+            sols.append(warm)
+        p = np.stack([x.normal_force_n for x in sols])
+        q = np.stack([x.tangential_force_n for x in sols])
+    else:
+        first = solve_static(setup.problems[0], fc)
+        last = solve_static(setup.problems[-1], fc, warm_start=first)
+        sols = [first, last]
+        w = ((setup.fronts_m - setup.fronts_m[0]) / (setup.fronts_m[-1] - setup.fronts_m[0]))[:, None]
+        p = (1 - w) * first.normal_force_n + w * last.normal_force_n
+        q = (1 - w[..., None]) * first.tangential_force_n + w[..., None] * last.tangential_force_n
+    return PassStatics(p, q, laws.normal_approach_m(p), laws.stiffness_n_per_m(p), tuple(sols))
 
 
-def _blend(a: StaticSolution, b: StaticSolution, w: float, problem) -> StaticSolution:
-    if w == 0.0:
-        return a
-    if w == 1.0:
-        return b
-    laws = problem.laws
-    p = (1 - w) * a.normal_force_n + w * b.normal_force_n
-    q = (1 - w) * a.tangential_force_n + w * b.tangential_force_n
-    k = laws.stiffness_n_per_m(p)
-    x = np.column_stack([q, p])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fric = np.where(laws.friction_coefficient > 0,
-                        np.linalg.norm(q, axis=1) / (laws.friction_coefficient * p), 0.0)
-    from .statics import energy
-
-    return StaticSolution(
-        clamp_forces_n=a.clamp_forces_n, normal_force_n=p, tangential_force_n=q,
-        normal_approach_m=laws.normal_approach_m(p), tangential_deformation_m=q / k[:, :2],
-        stiffness_n_per_m=k, complementary_energy_j=energy(laws, x), yield_utilization=p / laws.yield_force_n,
-        friction_utilization=fric, equilibrium_residual=problem.wrench @ x.ravel() + problem.gravity_wrench,
-        newton_steps=0, duality_gap_j=max(a.duality_gap_j, b.duality_gap_j))
+def static_residual(setup: PassSetup, statics: PassStatics) -> np.ndarray:
+    """Equilibrium residual (n_pos, 6) of the static forces at each position."""
+    x = statics.forces.reshape(setup.n_positions, -1)
+    return np.einsum("pij,pj->pi", setup.wrench, x) + np.stack([pr.gravity_wrench for pr in setup.problems])
 
 
 @dataclass(frozen=True)
 class PassDynamics:
     """Linearised dynamics at each sampled position for one set of clamp forces."""
 
-    static: list  # StaticSolution per position
+    static: PassStatics
     contact_stiffness_n_per_m: np.ndarray  # (n_pos, n_c, 3)
     stiffness_matrix: np.ndarray  # (n_pos, 6, 6)
     damping_matrix: np.ndarray  # (n_pos, 6, 6)
 
 
-def pass_dynamics(study: Study, setup: PassSetup, clamp_forces_n, statics=None,
-                  quasi_static: bool = False) -> PassDynamics:
+def pass_dynamics(study: Study, setup: PassSetup, clamp_forces_n, statics: PassStatics | None = None) -> PassDynamics:
+    """M, K, C at every sampled position, K from the contact springs at the static preloads."""
     statics = statics if statics is not None else static_along_pass(setup, clamp_forces_n)
-    k = np.stack([s.stiffness_n_per_m for s in statics])
-    kk = np.stack([contact_stiffness_matrix(w, kc) for w, kc in zip(setup.wrench, k)])
+    k = statics.stiffness_n_per_m
+    n_pos = k.shape[0]
+    kk = np.matmul(setup.wrench * k.reshape(n_pos, 1, -1), setup.wrench.transpose(0, 2, 1))
     c = study.damping.alpha_per_s * setup.mass_matrix + study.damping.beta_s * kk
     return PassDynamics(statics, k, kk, c)
 
@@ -193,28 +203,36 @@ class SteadyResponse:
     contact_force_n: np.ndarray  # (n_pos, n_t, n_c, 3) static + dynamic (Q_x, Q_y, P)
 
 
-def steady_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = False) -> SteadyResponse:
-    """q(t) = sum_k H(k W) G_k e^(i k W t) (MODEL.md Section 6); ``quasi_static`` drops
-    inertia and damping (q = K^-1 G(t)), the analysis the paper criticises."""
+def harmonic_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = False) -> np.ndarray:
+    """q_k = H(k W) G_k, (n_pos, n_h, 6) complex (MODEL.md Section 6); ``quasi_static`` drops
+    inertia and damping (q = K^-1 G)."""
     omega = setup.spindle_omega_rad_per_s * setup.harmonic_index  # (n_h,)
     m, k, c = setup.mass_matrix, dyn.stiffness_matrix, dyn.damping_matrix
     if quasi_static:
-        dyn_mat = np.broadcast_to(k[:, None], (k.shape[0], len(omega), 6, 6)).astype(complex)
-    else:
-        dyn_mat = (k[:, None] - (omega**2)[None, :, None, None] * m[:, None]
-                   + 1j * omega[None, :, None, None] * c[:, None])
-    qh = np.linalg.solve(dyn_mat, setup.force_harmonics[..., None])[..., 0]  # (n_pos, n_h, 6)
-    n_t = len(setup.time_s)
-    full = np.zeros((qh.shape[0], n_t // 2 + 1, 6), complex)
-    full[:, setup.harmonic_index] = qh
-    q = np.fft.irfft(full * n_t, n=n_t, axis=1)
-    full_acc = np.zeros_like(full)
-    full_acc[:, setup.harmonic_index] = -(omega**2)[None, :, None] * qh
-    acc = np.zeros_like(q) if quasi_static else np.fft.irfft(full_acc * n_t, n=n_t, axis=1)
+        return np.linalg.solve(k[:, None].astype(complex), setup.force_harmonics[..., None])[..., 0]
+    dyn_mat = (k[:, None] - (omega**2)[None, :, None, None] * m[:, None]
+               + 1j * omega[None, :, None, None] * c[:, None])
+    return np.linalg.solve(dyn_mat, setup.force_harmonics[..., None])[..., 0]
+
+
+def to_time(setup: PassSetup, harmonics: np.ndarray, n_t: int | None = None) -> np.ndarray:
+    """Real signal (n_pos, n_t, 6) over one revolution from the kept harmonics."""
+    n_t = n_t or len(setup.time_s)
+    full = np.zeros((harmonics.shape[0], n_t // 2 + 1, harmonics.shape[-1]), complex)
+    full[:, setup.harmonic_index] = harmonics
+    return np.fft.irfft(full * n_t, n=n_t, axis=1)
+
+
+def steady_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = False) -> SteadyResponse:
+    """Steady periodic response: displacement, acceleration, contact displacements and forces."""
+    qh = harmonic_response(setup, dyn, quasi_static)
+    omega = setup.spindle_omega_rad_per_s * setup.harmonic_index
+    q = to_time(setup, qh)
+    acc = np.zeros_like(q) if quasi_static else to_time(setup, -(omega**2)[None, :, None] * qh)
+    n_pos, n_t = q.shape[:2]
     n_c = dyn.contact_stiffness_n_per_m.shape[1]
-    d = np.einsum("ptj,pjk->ptk", q, setup.wrench).reshape(q.shape[0], n_t, n_c, 3)
-    static = np.stack([s.forces for s in dyn.static])  # (n_pos, n_c, 3)
-    forces = static[:, None] - dyn.contact_stiffness_n_per_m[:, None] * d
+    d = np.matmul(q, setup.wrench).reshape(n_pos, n_t, n_c, 3)
+    forces = dyn.static.forces[:, None] - dyn.contact_stiffness_n_per_m[:, None] * d
     return SteadyResponse(setup.time_s, q, acc, d, forces)
 
 

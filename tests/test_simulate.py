@@ -7,7 +7,8 @@ import pytest
 
 from clampopt.cli import main
 from clampopt.config import modified
-from clampopt.simulate import pass_dynamics, pass_setup, static_along_pass, steady_response, time_domain
+from clampopt.simulate import (pass_dynamics, pass_setup, static_along_pass, static_residual, steady_response,
+                               time_domain)
 
 from .conftest import POCKET
 
@@ -67,17 +68,19 @@ def test_interpolated_preloads_match_exact_static_solves(pocket):
     setup = pass_setup(pocket, 1)
     approx = static_along_pass(setup, FIRST)
     exact = static_along_pass(setup, FIRST, exact=True)
-    for a, e in zip(approx, exact):
-        assert a.normal_force_n == pytest.approx(e.normal_force_n, rel=1e-4)
-        # the weight changes by < 0.1 % over a pass; its moment arm not quite linearly
-        assert np.abs(a.equilibrium_residual[:3]).max() < 1e-9 * 7000
-        assert np.abs(a.equilibrium_residual[3:]).max() < 1e-5 * 7000 * 0.15
+    assert approx.normal_force_n == pytest.approx(exact.normal_force_n, rel=1e-4)
+    assert approx.stiffness_n_per_m == pytest.approx(exact.stiffness_n_per_m, rel=1e-4)
+    res = static_residual(setup, approx)
+    # the weight changes by < 0.1 % over a pass; its moment arm not quite linearly
+    assert np.abs(res[:, :3]).max() < 1e-9 * 7000
+    assert np.abs(res[:, 3:]).max() < 1e-5 * 7000 * 0.15
+    assert np.abs(static_residual(setup, exact)).max() < 1e-8
 
 
 def test_contact_forces_are_static_plus_spring_response(pocket, first):
     setup, dyn, ss = first
     k = dyn.contact_stiffness_n_per_m[0]
-    p0 = dyn.static[0].normal_force_n
+    p0 = dyn.static.normal_force_n[0]
     assert ss.contact_force_n[0, :, :, 2] == pytest.approx(p0 - k[:, 2] * ss.contact_displacement_m[0, :, :, 2])
     # the mean generalised force is balanced by the spring forces of the mean displacement
     mean_q = ss.displacement[0].mean(axis=0)
