@@ -287,6 +287,72 @@ def simulate(config: Path = ConfigArg,
                                        f"{', '.join(str(r[0]) for r in runs)} (worst position of each)")
 
 
+def _criterion(study: Study, criterion: Optional[str]) -> str:
+    c = criterion or study.spec.analysis.criterion
+    if c not in ("default", "paper"):
+        fail(f"--criterion {c!r}: use default or paper")
+    return c
+
+
+def print_margins(study: Study, margins, setup) -> None:
+    """Per-contact table, restraint factor and verdict."""
+    fx = study.fixture
+    rows = []
+    for i, name in enumerate(fx.names):
+        pos = setup.tool_position_m[margins.worst_position_index[i]]
+        rows.append([name, f"{margins.liftoff_m[i] * 1e6:+.2f}", f"{margins.liftoff_ratio[i]:.3f}",
+                     f"{margins.slip_n[i]:+.1f}", f"{margins.slip_ratio[i]:.3f}",
+                     f"{margins.min_normal_force_n[i]:.1f}", f"{margins.yield_utilization[i]:.2f}",
+                     f"{pos[0] * 1e3:.0f},{pos[1] * 1e3:.0f},{pos[2] * 1e3:.0f}"])
+    typer.echo(_table(["contact", "lift-off (um)", "d_z/delta_z", "slip (N)", "|Q|/muP", "min P(t) (N)", "P/P_y",
+                       "worst tool pos (mm)"], rows))
+    rp = setup.tool_position_m[margins.restraint_position_index]
+    typer.echo(f"restraint load factor {margins.restraint_load_factor:.3f} (>= 1 holds), lowest at tool "
+               f"({rp[0] * 1e3:.0f}, {rp[1] * 1e3:.0f}, {rp[2] * 1e3:.0f}) mm")
+    if np.any(margins.static_lifted):
+        typer.echo("static lift-off under clamping alone at: " +
+                   ", ".join(n for n, b in zip(fx.names, margins.static_lifted) if b))
+    decides = "lift-off and restraint" if margins.criterion == "default" else "lift-off and local slip"
+    verdict = "STABLE" if margins.stable else "UNSTABLE"
+    typer.echo(f"verdict ({margins.criterion} criterion: {decides}): {verdict}; limiting: {margins.limiting_check} "
+               f"at {margins.limiting_contact} (utilisation {margins.utilization:.3f})")
+
+
+@app.command()
+def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Optional[str] = ForcesOpt,
+              criterion: Optional[str] = typer.Option(None, "--criterion", help="default or paper (default: config)"),
+              quasi_static: bool = typer.Option(False, "--quasi-static",
+                                                help="static response to the instantaneous force (no inertia)"),
+              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
+    """Lift-off, slip and restraint checks at every contact over a pass (exit 0 stable, 3 unstable)."""
+    from .stability import PassEvaluator
+
+    study = load(config)
+    k = resolve_pass(study, pass_)
+    forces = parse_clamp_forces(clamp_forces, study)
+    crit = _criterion(study, criterion)
+    ev = PassEvaluator(study, k, crit, quasi_static)
+    try:
+        margins = ev(forces)
+    except StaticInfeasibleError as exc:
+        fail(str(exc), EXIT_INFEASIBLE)
+    path = Path(output or results.default_path(study, k, "stability"))
+    with results.result_file(path, study, "stability", k) as f:
+        results.write_workpiece(f, ev.setup.masses[0])
+        results.write_stability(f, margins, ev.setup)
+        f["stability"].attrs["quasi_static"] = quasi_static
+    typer.echo(f"pass {k}: clamp forces {', '.join(f'{n} {v:.0f} N' for n, v in zip(study.fixture.clamp_names, forces))}"
+               f"{' (quasi-static)' if quasi_static else ''}, {ev.setup.n_positions} tool positions")
+    print_margins(study, margins, ev.setup)
+    if not no_plots:
+        plots.stability_stems(path.with_suffix(".png"), study.fixture.names, margins,
+                              title=f"{study.stem}: pass {k}, clamps "
+                                    f"{', '.join(f'{v:.0f}' for v in forces)} N ({crit} criterion)")
+    typer.echo(f"wrote {path}")
+    if not margins.stable:
+        raise typer.Exit(EXIT_UNSTABLE)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
     Usage errors (unknown option, missing argument) exit with status 2, as bad input."""

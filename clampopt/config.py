@@ -200,6 +200,7 @@ class AnalysisSpec(Strict):
     harmonics: int = Field(default=32, ge=1)
     modes: int = Field(default=6, ge=1)
     revolutions: int = Field(default=20, ge=1)
+    friction_facets: int = Field(default=8, ge=4, le=16)  # inscribed friction-cone polygon (restraint check)
     flexible: FlexibleSpec = FlexibleSpec()
 
 

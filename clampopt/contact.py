@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 #: Length-to-diameter ratio at which a fixture element switches from the short-beam
 #: (shear) to the long-beam (bending) lateral stiffness, eq. (15).
@@ -114,6 +115,34 @@ def yield_force_n(yield_strength_pa, radius_m, modulus_pa):
     return (np.pi * yield_strength_pa) ** 3 * np.square(3.0 * radius_m / (4.0 * modulus_pa))
 
 
+@njit(cache=True)
+def series_normal_force(approach_m, kappa, lin):
+    """P from the total approach of Hertz in series with linear springs,
+    ``delta = kappa P^(2/3) + lin P``, for (n, n_c) approaches; 0 when ``delta <= 0``.
+
+    With ``s = P^(1/3)``: ``lin s^3 + kappa s^2 = delta``, convex and increasing in ``s``.
+    Each term alone gives an upper bound of ``s``, so Newton's method started from the
+    smaller one decreases monotonically to the root (quadratic convergence)."""
+    out = np.zeros(approach_m.shape)
+    for r in range(approach_m.shape[0]):
+        for i in range(approach_m.shape[1]):
+            d = approach_m[r, i]
+            if d <= 0.0:
+                continue
+            s = np.sqrt(d / kappa[i])
+            if lin[i] > 0.0:
+                s = min(s, np.cbrt(d / lin[i]))
+                for _ in range(30):
+                    f = (lin[i] * s + kappa[i]) * s * s - d
+                    df = (3.0 * lin[i] * s + 2.0 * kappa[i]) * s
+                    step = f / df
+                    s -= step
+                    if step <= 1e-15 * s:
+                        break
+            out[r, i] = s * s * s
+    return out
+
+
 @dataclass(frozen=True)
 class ContactLaws:
     """Per-contact constants of the contact laws, arrays of length n_c (SI).
@@ -145,27 +174,13 @@ class ContactLaws:
         p = np.maximum(np.asarray(normal_force_n, float), 0.0)
         return self.hertz_kappa * np.cbrt(p * p) + p * self.normal_linear_compliance_m_per_n
 
-    def normal_force_n(self, approach_m, iterations: int = 40):
-        """Inverse of :meth:`normal_approach_m` (Newton on P^(1/3), monotone); 0 when the
-        approach is lost."""
+    def normal_force_n(self, approach_m):
+        """Inverse of :meth:`normal_approach_m` (contacts on the last axis); 0 when the
+        approach is lost. See :func:`series_normal_force`."""
         d = np.asarray(approach_m, float)
-        shape = np.broadcast(d, self.hertz_kappa).shape
-        kappa = np.broadcast_to(self.hertz_kappa, shape)
-        lin = np.broadcast_to(self.normal_linear_compliance_m_per_n, shape)
-        d = np.broadcast_to(d, shape)
-        pos = np.maximum(d, 0.0)
-        # start from the smaller of the two single-spring solutions (a lower bound)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = np.minimum(np.sqrt(pos / kappa), np.cbrt(np.where(lin > 0, pos / lin, np.inf)))
-        s = np.where(np.isfinite(s), s, np.sqrt(pos / kappa))
-        for _ in range(iterations):
-            f = kappa * s * s + lin * s**3 - pos
-            df = 2.0 * kappa * s + 3.0 * lin * s * s
-            step = np.where(df > 0, f / np.where(df > 0, df, 1.0), 0.0)
-            s = np.maximum(s - step, 0.0)
-            if np.all(np.abs(step) <= 1e-15 * np.maximum(s, 1e-30)):
-                break
-        return np.where(d > 0, s**3, 0.0)
+        shape = np.broadcast_shapes(d.shape, self.hertz_kappa.shape)
+        flat = np.ascontiguousarray(np.broadcast_to(d, shape)).reshape(-1, shape[-1])
+        return series_normal_force(flat, self.hertz_kappa, self.normal_linear_compliance_m_per_n).reshape(shape)
 
     def stiffness_n_per_m(self, normal_force_n):
         """Linearised series stiffness (n_c, 3) along x_i, y_i, z_i at preload P, eq. (13)."""

@@ -127,3 +127,33 @@ def contact_motion(path, names, runs, revolutions: int = 2, title: str = "") -> 
     fig.suptitle(title or "Dynamic motion at the contacts (normal > 0: towards lift-off)", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def stability_stems(path, names, margins, title: str = "") -> Path:
+    """The paper's Figs. 9 and 10: one stem per contact of the lift-off (23a) and macro-slip
+    (23b) left-hand sides, zero line marked; and the restraint load factor along the pass."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    xs = np.arange(1, len(names) + 1)
+    for ax, values, label, scale in ((axes[0], margins.liftoff_m, "max Delta_z (um)", 1e6),
+                                     (axes[1], margins.slip_n, "max |Q| - mu P (N)", 1.0)):
+        v = np.nan_to_num(values * scale, nan=0.0)
+        markers, stems, base = ax.stem(xs, v)
+        colours = ["tab:red" if x > 0 else "tab:green" for x in v]
+        markers.set_color("k")
+        stems.set_color(colours)
+        ax.axhline(0, color="k", lw=1)
+        ax.set_xticks(xs, names)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("lift-off check (Fig. 9): above 0 lifts off", fontsize=9)
+    axes[1].set_title("macro-slip check (Fig. 10): above 0 slips", fontsize=9)
+    lam = margins.restraint_along_pass
+    axes[2].plot(np.arange(1, len(lam) + 1), lam, "o-")
+    axes[2].axhline(1, color="tab:red", lw=1)
+    axes[2].set_xlabel("sampled tool position")
+    axes[2].set_ylabel("restraint load factor")
+    axes[2].set_title("restraint: below 1 the fixture cannot balance the load", fontsize=9)
+    axes[2].grid(True, alpha=0.3)
+    fig.suptitle(title or "Fixturing stability", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -230,3 +230,30 @@ def write_time_domain(f: h5py.File, td) -> None:
     put(g, "workpiece_displacement", td.displacement, "m, rad")
     put(g, "tool_displacement_m", td.tool_displacement_m, "m", "spindle-tool, workpiece axes")
     put(g, "contact_displacement_m", td.contact_displacement_m, "m", "local frames")
+
+
+def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h5py.Group:
+    """``/stability``: the checks of MODEL.md Section 7 per contact over the pass."""
+    g = f.create_group(group)
+    put(g, "criterion", margins.criterion, "", "default: lift-off + restraint; paper: lift-off + local slip")
+    put(g, "stable", bool(margins.stable), "", "verdict of the configured criterion")
+    put(g, "limiting_contact", margins.limiting_contact, "", "contact (or 'restraint') closest to failing")
+    put(g, "limiting_check", margins.limiting_check, "")
+    put(g, "utilization", margins.utilization, "1", "largest deciding utilisation (> 1 fails)")
+    put(g, "violation", margins.violation, "1", "sum of deciding utilisations above 1")
+    put(g, "clamp_forces_n", margins.clamp_forces_n, "N")
+    put(g, "liftoff_m", margins.liftoff_m, "m", "max over the pass of Delta_z = d_z - delta_z; <= 0 holds")
+    put(g, "liftoff_ratio", margins.liftoff_ratio, "1", "max d_z / delta_z; below 1 holds")
+    put(g, "slip_n", margins.slip_n, "N", "max of |Q(t)| - mu P(t) (nonlinear normal law); <= 0 holds")
+    put(g, "slip_ratio", margins.slip_ratio, "1", "max |Q(t)| / (mu P(t)); below 1 holds")
+    put(g, "min_normal_force_n", margins.min_normal_force_n, "N", "min over the pass of P(t)")
+    put(g, "worst_tool_position_m", setup.tool_position_m[margins.worst_position_index], "m",
+        "tool position of each contact's worst deciding local check")
+    put(g, "restraint_load_factor", margins.restraint_load_factor, "1",
+        "largest factor on the machining load (cutting + inertia) that the fixture can still balance; >= 1 holds")
+    put(g, "restraint_worst_tool_position_m", setup.tool_position_m[margins.restraint_position_index], "m")
+    put(g, "restraint_along_pass", margins.restraint_along_pass, "1", "load factor at each sampled position")
+    put(g, "tool_position_m", setup.tool_position_m, "m")
+    put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
+    put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
+    return g

@@ -22,7 +22,7 @@ locator, from a linear programme (phase I), which also certifies infeasibility.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -50,6 +50,7 @@ class StaticProblem:
     n_locators: int
     enforce_yield: bool
     names: tuple[str, ...]
+    cache: dict = field(default_factory=dict, compare=False, repr=False)  # clamp-force independent arrays
 
     @property
     def n_contacts(self) -> int:
@@ -125,7 +126,20 @@ class _Barrier:
 
 
 def _constraints(problem: StaticProblem, clamp_forces_n: np.ndarray, frictionless: np.ndarray):
-    """Equality constraints A x = b: equilibrium, clamp forces, zero friction where mu = 0."""
+    """Equality constraints A x = b: equilibrium, clamp forces, zero friction where mu = 0.
+    A is built once per problem; only the clamp rows of b change."""
+    key = ("constraints", frictionless.tobytes())
+    if key in problem.cache:
+        a, b0, clamp_rows = problem.cache[key]
+        b = b0.copy()
+        b[clamp_rows] = clamp_forces_n
+        return a, b
+    a, b = _build_constraints(problem, clamp_forces_n, frictionless)
+    problem.cache[key] = (a, b.copy(), np.arange(6, 6 + problem.n_contacts - problem.n_locators))
+    return a, b
+
+
+def _build_constraints(problem: StaticProblem, clamp_forces_n: np.ndarray, frictionless: np.ndarray):
     n = problem.n_contacts
     rows = [problem.wrench]
     rhs = [-problem.gravity_wrench]
@@ -145,10 +159,11 @@ def _constraints(problem: StaticProblem, clamp_forces_n: np.ndarray, frictionles
 def _frictionless_start(problem: StaticProblem, clamp_forces_n):
     """Least-squares locator normal forces balancing clamps and gravity with Q = 0."""
     n, nl = problem.n_contacts, problem.n_locators
-    w = problem.wrench
-    normal_cols = w[:, 2::3]
-    rhs = -problem.gravity_wrench - normal_cols[:, nl:] @ clamp_forces_n
-    p_loc, *_ = np.linalg.lstsq(normal_cols[:, :nl], rhs, rcond=None)
+    if "frictionless" not in problem.cache:
+        normal_cols = problem.wrench[:, 2::3]
+        problem.cache["frictionless"] = (np.linalg.pinv(normal_cols[:, :nl]), normal_cols[:, nl:])
+    pinv, clamp_cols = problem.cache["frictionless"]
+    p_loc = pinv @ (-problem.gravity_wrench - clamp_cols @ np.asarray(clamp_forces_n, float))
     x = np.zeros((n, 3))
     x[:nl, 2] = p_loc
     x[nl:, 2] = clamp_forces_n
