@@ -178,6 +178,7 @@ class OptimizerSpec(Strict):
     bound_growth_factor: float = Field(default=1.5, gt=1)
     upper_bound_ceiling_n: float = Field(default=64000.0, gt=0)
     grid_tolerance_n: float = Field(default=1.0, gt=0)
+    grid_points: int = Field(default=9, ge=3)
     seed: int = 0
 
     @model_validator(mode="after")

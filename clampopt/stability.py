@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from scipy.spatial import ConvexHull
 
 from .config import Study
@@ -116,9 +117,38 @@ def restraint_set(fixture: Fixture, n_sides: int = 8, length_scale_m: float = 0.
     return RestraintSet(y, clamp_support, locator_support, length_scale_m, n_sides)
 
 
+@njit(cache=True)
+def _bounded_min_ratio(bound, slack, y, m, tiny):
+    """min_r slack[r, g] / max_t(-y_r . m[g, t]) per group g, visiting facets in increasing
+    order of their lower bound ``bound[r, g]`` and stopping once the bound reaches the best
+    value found (exact branch and bound)."""
+    n_f, n_g = bound.shape
+    n_t = m.shape[1]
+    out = np.full(n_g, np.inf)
+    for g in range(n_g):
+        order = np.argsort(bound[:, g])
+        best = np.inf
+        for idx in range(n_f):
+            r = order[idx]
+            if bound[r, g] >= best:
+                break
+            push = -np.inf
+            for t in range(n_t):
+                v = 0.0
+                for j in range(6):
+                    v -= y[r, j] * m[g, t, j]
+                if v > push:
+                    push = v
+            if push > tiny:
+                ratio = slack[r, g] / push
+                if ratio < best:
+                    best = ratio
+        out[g] = best
+    return out
+
+
 def load_factor(rset: RestraintSet, clamp_forces_n, gravity_wrench, machining_wrench,
-                min_locator_force_n: float = 0.0, n_first: int = 24, harmonics=None,
-                n_exact_harmonics: int = 4) -> np.ndarray:
+                min_locator_force_n: float = 0.0, harmonics=None, n_exact_harmonics: int = 4) -> np.ndarray:
     """Largest ``lambda`` with ``-(w_g + lambda w_m(t)) in C(F)`` at every instant ``t`` of
     each group.
 
@@ -129,8 +159,8 @@ def load_factor(rset: RestraintSet, clamp_forces_n, gravity_wrench, machining_wr
     limits the machining load, ``-inf`` when even the weight alone cannot be balanced.
 
     Exact branch and bound: an upper bound of ``max_t`` gives a lower bound of ``lambda_r``;
-    the ``n_first`` facets with the smallest bounds are evaluated exactly, then every facet
-    whose bound is still below the best value found. The bound is a ball around each group's
+    facets are evaluated exactly in increasing order of their bound until the bound reaches
+    the best value found. The bound is a ball around each group's
     loads or, given the load's Fourier coefficients ``harmonics`` (n_g, n_h, 6; index 0 the
     mean, ``w(t) = c_0 + 2 Re sum c_k e^(i k w t)``), the triangle inequality
     ``max_t(-y . w) <= -y . c_0 + 2 sum_k |y . c_k|`` on the first ``n_exact_harmonics``
@@ -160,24 +190,8 @@ def load_factor(rset: RestraintSet, clamp_forces_n, gravity_wrench, machining_wr
     tiny = 1e-12 * max(float(np.abs(m).max(initial=0.0)), 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = np.where(upper > tiny, slack / upper, np.inf)  # <= lambda_r
-    n_f = y.shape[0]
-    k = min(n_first, n_f)
-    first = np.argpartition(bound, k - 1, axis=0)[:k] if k < n_f else np.tile(np.arange(n_f)[:, None], (1, n_g))
-    cols = np.broadcast_to(np.arange(n_g), first.shape)
-
-    def exact(rows, groups):
-        push = (-np.einsum("nj,ntj->nt", y[rows], m[groups])).max(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(push > tiny, slack[rows, groups] / push, np.inf)
-
-    best = np.full(n_g, np.inf)
-    np.minimum.at(best, cols.ravel(), exact(first.ravel(), cols.ravel()))
-    done = np.zeros((n_f, n_g), bool)
-    done[first, cols] = True
-    todo = (bound < best[None, :]) & ~done
-    if np.any(todo):
-        rows, groups = np.nonzero(todo)
-        np.minimum.at(best, groups, exact(rows, groups))
+    best = _bounded_min_ratio(np.ascontiguousarray(bound), np.ascontiguousarray(slack), np.ascontiguousarray(y),
+                              np.ascontiguousarray(m), tiny)
     return np.where(bad, -np.inf, best)
 
 

@@ -326,7 +326,10 @@ def _barrier_solve(x0, t0, t_final, warm_ratio, t_factor, a, b, kappa, cn, c0, c
     steps = 0
     while True:
         final = t >= t_final
-        tol = 1e-9 if final else 1e-3
+        # centring tolerance on the Newton decrement: off the central path by lam2 the energy
+        # error is below (theta + lam2) / t; at t ~ 1e12 the decrement's round-off floor is
+        # ~1e-4, so a tighter tolerance would only spin
+        tol = 1e-3
         converged = False
         for _ in range(100):
             _centring_derivatives(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap, grad, kkt)
