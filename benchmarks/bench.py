@@ -86,11 +86,54 @@ def bench_simulate(study) -> None:
     print(f"  time domain, whole pass ({len(td.time_s)} steps)    {t_td:9.2f} s")
 
 
+def bench_stability_and_optimize(study) -> None:
+    from clampopt.optimize import Settings, optimize
+    from clampopt.stability import PassEvaluator
+
+    ev = PassEvaluator(study, 1)
+    ev([6830, 4330])
+    rng = np.random.default_rng(0)
+    forces = iter(rng.uniform(1000, 12000, size=(200, 2)))
+    deciding = median_ms(lambda: ev(next(forces), all_checks=False), 100)
+    forces = iter(rng.uniform(1000, 12000, size=(200, 2)))
+    every = median_ms(lambda: ev(next(forces), all_checks=True), 100)
+    print("stability evaluation, pass 1 (static solves, steady state, checks):")
+    print(f"  deciding checks only (optimiser inner loop) {deciding:7.2f} ms median")
+    print(f"  all three checks                          {every:9.2f} ms median")
+    settings = Settings.from_spec(study.spec.optimizer)
+    for k in (1, study.workpiece.tool_path.n_passes):
+        for method in ("pso", "grid"):
+            res = optimize(PassEvaluator(study, k), settings, method)
+            print(f"  optimise pass {k:3d} ({method:4s}): {res.wall_time_s:6.2f} s, {res.evaluations} evaluations, "
+                  f"|F| {res.norm_n:.1f} N")
+
+
+def bench_study() -> None:
+    """The whole study with make -j2, into a scratch results folder."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    scratch = Path(tempfile.mkdtemp(prefix="clampopt-study-"))
+    cfg = scratch / "pocket_bench.yaml"
+    shutil.copy(ROOT / "configs" / "pocket.yaml", cfg)
+    t0 = time.perf_counter()
+    subprocess.run(["make", "-C", str(ROOT), "-j2", "all-passes", f"CONFIG={cfg}"], check=True)
+    print(f"make -j2 all-passes (480 passes): {time.perf_counter() - t0:.0f} s")
+    shutil.rmtree(ROOT / "results" / "pocket_bench", ignore_errors=True)
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
 def main() -> None:
     study = load_config(ROOT / "configs" / "pocket.yaml")
+    if "--study" in sys.argv:
+        bench_study()
+        return
     bench_static(study)
     bench_modal(study)
     bench_simulate(study)
+    bench_stability_and_optimize(study)
+    print("(the 480-pass study: `make bench-study`, about 20 minutes)")
 
 
 if __name__ == "__main__":

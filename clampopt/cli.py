@@ -353,6 +353,143 @@ def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Opti
         raise typer.Exit(EXIT_UNSTABLE)
 
 
+def _pass_list(study: Study, text: str) -> list[int]:
+    """'first', 'last', 'N', 'A-B' or 'all' -> pass indices."""
+    t = text.strip().lower()
+    n = study.workpiece.tool_path.n_passes
+    if t == "all":
+        return list(range(1, n + 1))
+    if "-" in t and not t.startswith("-"):
+        a, b = (resolve_pass(study, p) for p in t.split("-", 1))
+        if a > b:
+            fail(f"--pass {text!r}: empty range")
+        return list(range(a, b + 1))
+    return [resolve_pass(study, t)]
+
+
+@app.command()
+def optimize(config: Path = ConfigArg,
+             pass_: str = typer.Option("first", "--pass", help="first, last, N, a range A-B, or all"),
+             method: Optional[str] = typer.Option(None, "--method", help="pso or grid (default: config)"),
+             criterion: Optional[str] = typer.Option(None, "--criterion", help="default or paper (default: config)"),
+             seed: Optional[int] = typer.Option(None, "--seed", help="PSO seed (default: config)"),
+             particles: Optional[int] = typer.Option(None, "--particles", min=2),
+             max_iterations: Optional[int] = typer.Option(None, "--max-iterations", min=1),
+             stall_iterations: Optional[int] = typer.Option(None, "--stall-iterations", min=1),
+             tolerance: Optional[float] = typer.Option(None, "--tolerance", min=0.0),
+             lower_bound_n: Optional[float] = typer.Option(None, "--lower-bound-n", min=0.0),
+             upper_bound_n: Optional[float] = typer.Option(None, "--upper-bound-n", min=0.0),
+             upper_bound_ceiling_n: Optional[float] = typer.Option(None, "--upper-bound-ceiling-n", min=0.0),
+             grid_tolerance_n: Optional[float] = typer.Option(None, "--grid-tolerance-n", min=0.0),
+             skip_existing: bool = typer.Option(False, "--skip-existing",
+                                                help="leave passes whose result file exists (resume a study)"),
+             quiet: bool = typer.Option(False, "--quiet", help="no progress display"),
+             output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
+    """Minimum clamping forces of a pass (exit 4 when nothing up to the bound ceiling is stable)."""
+    import os
+    import time
+
+    from .optimize import Settings
+    from .optimize import optimize as run_optimize
+    from .stability import PassEvaluator
+
+    study = load(config)
+    passes = _pass_list(study, pass_)
+    if output is not None and len(passes) > 1:
+        fail("-o/--output takes one pass; with several passes the files go to their default paths")
+    crit = _criterion(study, criterion)
+    meth = method or study.spec.optimizer.method
+    if meth not in ("pso", "grid"):
+        fail(f"--method {meth!r}: use pso or grid")
+    try:
+        settings = Settings.from_spec(
+            study.spec.optimizer, seed=seed, particles=particles, max_iterations=max_iterations,
+            stall_iterations=stall_iterations, tolerance=tolerance, lower_bound_n=lower_bound_n,
+            upper_bound_n=upper_bound_n, upper_bound_ceiling_n=upper_bound_ceiling_n,
+            grid_tolerance_n=grid_tolerance_n)
+    except ValueError as exc:
+        fail(f"optimizer bounds: {exc}")
+    if meth == "grid" and study.fixture.n_clamps > 3:
+        fail(f"--method grid handles up to three clamps; this fixture has {study.fixture.n_clamps}")
+    show = (not quiet) and sys.stderr.isatty() and not os.environ.get("CI")
+
+    def progress(msg: str) -> None:
+        typer.echo(f"  {msg}", err=True)
+
+    infeasible = False
+    t_all = time.perf_counter()
+    for k in passes:
+        path = Path(output or results.default_path(study, k, "optimize"))
+        if skip_existing and path.exists():
+            continue
+        ev = PassEvaluator(study, k, crit)
+        res = run_optimize(ev, settings, meth, progress if show else None)
+        with results.result_file(path, study, "optimize", k) as f:
+            results.write_workpiece(f, ev.setup.masses[0])
+            results.write_optimize(f, res, settings)
+            results.write_stability(f, res.margins, ev.setup)
+        m = res.margins
+        forces = ", ".join(f"{n} {v:.0f} N" for n, v in zip(study.fixture.clamp_names, res.clamp_forces_n))
+        if len(passes) == 1:
+            typer.echo(f"pass {k}: {meth} ({crit} criterion): {forces}, |F| {res.norm_n:.1f} N, "
+                       f"{'stable' if res.stable else 'NOT stable'}")
+            typer.echo(f"limiting: {m.limiting_check} at {m.limiting_contact} (utilisation {m.utilization:.3f}); "
+                       f"restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
+                       f"{np.nanmax(m.yield_utilization):.1f} (P_y {study.fixture.laws.yield_force_n.min():.0f} N)")
+            typer.echo(f"{res.evaluations} evaluations, {res.wall_time_s:.2f} s; upper bound {res.upper_bound_n:.0f} N")
+            if not no_plots:
+                plots.convergence(path.with_suffix(".png"), res,
+                                  title=f"{study.stem}: pass {k}, {meth}, {crit} criterion")
+                plots.stability_stems(path.with_name("optimize_stability.png"), study.fixture.names, m,
+                                      title=f"{study.stem}: pass {k} at the optimum ({crit} criterion)")
+            typer.echo(f"wrote {path}")
+        else:
+            typer.echo(f"pass {k:3d}: {forces}  |F| {res.norm_n:8.1f} N  "
+                       f"{'stable' if res.stable else 'NOT stable'}  {m.limiting_check} at {m.limiting_contact}  "
+                       f"{res.evaluations} evals {res.wall_time_s:.1f} s")
+        if not res.stable:
+            infeasible = True
+            typer.echo(f"pass {k}: {res.message}", err=True)
+    if len(passes) > 1:
+        typer.echo(f"{len(passes)} passes in {time.perf_counter() - t_all:.1f} s")
+    if infeasible:
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+@app.command()
+def schedule(config: Path = ConfigArg, output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
+    """Collect every pass's optimize.h5 into the clamping schedule (schedule.h5 and its plot)."""
+    study = load(config)
+    n = study.workpiece.tool_path.n_passes
+    rows, missing = [], []
+    for k in range(1, n + 1):
+        p = results.default_path(study, k, "optimize")
+        if p.exists():
+            row = results.read_pass_summary(p)
+            row["level"] = study.workpiece.tool_path.level_and_stripe(k)[0]
+            rows.append(row)
+        else:
+            missing.append(k)
+    if missing:
+        fail(f"{len(missing)} of {n} passes have no result yet (first missing: pass {missing[0]}); "
+             f"run `make all-passes` or `clampopt optimize {config} --pass all --skip-existing`", EXIT_INFEASIBLE)
+    path = Path(output or results.default_path(study, 0, "x").parent.parent / "schedule.h5")
+    results.write_schedule(path, study, rows)
+    idx = np.array([r["pass_index"] for r in rows])
+    forces = np.array([r["clamp_forces_n"] for r in rows])
+    stable = np.array([r["stable"] for r in rows])
+    tp = study.workpiece.tool_path
+    for lv in sorted({1, max(tp.n_levels // 2, 1), tp.n_levels}):
+        sel = (idx - 1) // tp.n_stripes + 1 == lv
+        typer.echo(f"level {lv:2d}: mean clamp forces " +
+                   ", ".join(f"{nm} {v:.0f} N" for nm, v in zip(study.fixture.clamp_names, forces[sel].mean(axis=0))))
+    typer.echo(f"{stable.sum()} of {len(rows)} passes stable; wrote {path}")
+    if not no_plots:
+        plots.schedule(path.with_suffix(".png"), idx, forces, study.fixture.clamp_names, tp.n_stripes, stable,
+                       title=f"{study.stem}: minimum clamp forces pass by pass ({rows[0]['method']}, "
+                             f"{rows[0]['criterion']} criterion)")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
     Usage errors (unknown option, missing argument) exit with status 2, as bad input."""

@@ -39,19 +39,25 @@ class FlexibleWorkpiece:
         return self.mesh.n_dof
 
 
-def mesh_breaks(study: Study, pass_index: int) -> tuple:
+def mesh_breaks(study: Study, pass_index: int, patch_half_size_m: float | None = None) -> tuple:
     """Grid lines through the pocket outline, the boundaries of the region removed before
-    pass ``k`` (its level's planes and its stripe's edge) and the contact points, so that the
-    deleted elements reproduce the removed volume exactly and contact patches sit on nodes."""
+    pass ``k`` (its level's planes and its stripe's edge), the contact points and the edges
+    of their patches, so that the deleted elements reproduce the removed volume exactly and
+    every contact patch spans at least 3 x 3 surface nodes (a distributed, not a point, load)."""
     tp = study.workpiece.tool_path
     breaks = [set(), set(), set()]
     boxes = [tp.pocket] + [tp.stripe_box(j) for j in sorted({max(pass_index - 1, 1), pass_index})]
     for box in boxes:
         for axis in range(3):
             breaks[axis].update([box.lower_m[axis], box.upper_m[axis]])
+    block = study.workpiece.block
     for p in study.fixture.positions_m:
         for axis in range(3):
             breaks[axis].add(p[axis])
+            if patch_half_size_m:
+                for v in (p[axis] - patch_half_size_m, p[axis] + patch_half_size_m):
+                    if block.lower_m[axis] < v < block.upper_m[axis]:
+                        breaks[axis].add(v)
     # merge coordinates closer than a nanometre (the same plane computed two ways)
     return tuple(tuple(sorted({round(v, 9) for v in b})) for b in breaks)
 
@@ -63,7 +69,7 @@ def flexible_workpiece(study: Study, pass_index: int, element_size_m: float | No
     h = element_size_m if element_size_m is not None else spec.element_size_mm * 1e-3
     half = patch_half_size_m if patch_half_size_m is not None else spec.patch_half_size_mm * 1e-3
     block = study.workpiece.block
-    mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(study, pass_index))
+    mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(study, pass_index, half))
     removed = study.workpiece.tool_path.removed_boxes(pass_index)
     if removed:
         mesh, _ = fe.remove_elements(mesh, [(b.lower_m, b.upper_m) for b in removed])

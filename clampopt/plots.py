@@ -157,3 +157,38 @@ def stability_stems(path, names, margins, title: str = "") -> Path:
     fig.suptitle(title or "Fixturing stability", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def convergence(path, res, title: str = "") -> Path:
+    """Global best norm against iteration (the paper's Fig. 8)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    it = np.arange(1, len(res.history_gbest_norm_n) + 1)
+    ax.plot(it, res.history_gbest_norm_n, "o-", ms=3)
+    unstable = ~res.history_gbest_stable
+    if np.any(unstable):
+        ax.plot(it[unstable], res.history_gbest_norm_n[unstable], "rx", label="best still unstable")
+        ax.legend(fontsize=8)
+    ax.set_xlabel("iteration" if res.method == "pso" else "grid refinement")
+    ax.set_ylabel("||F_c|| of the global best (N)")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title or f"Convergence ({res.method})", fontsize=10)
+    ax.text(0.98, 0.95, f"F_c = [{', '.join(f'{f:.0f}' for f in res.clamp_forces_n)}] N", transform=ax.transAxes,
+            ha="right", va="top", fontsize=9)
+    return _save(fig, path)
+
+
+def schedule(path, pass_index, forces, names, stripes_per_level: int, stable=None, title: str = "") -> Path:
+    """Clamp force against pass with the level boundaries marked: the clamping schedule."""
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    for j, name in enumerate(names):
+        ax.step(pass_index, forces[:, j], where="mid", lw=1.2, label=name)
+    if stable is not None and np.any(~stable):
+        ax.plot(pass_index[~stable], forces[~stable].max(axis=1), "rx", label="no stable forces found")
+    for b in range(stripes_per_level, int(pass_index.max()), stripes_per_level):
+        ax.axvline(b + 0.5, color="0.85", lw=0.6, zorder=0)
+    ax.set_xlabel("pass (grey lines: level boundaries)")
+    ax.set_ylabel("minimum clamp force (N)")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Clamping schedule", fontsize=10)
+    return _save(fig, path)

@@ -257,3 +257,60 @@ def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h
     put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
     put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
     return g
+
+
+def write_optimize(f: h5py.File, res, settings) -> h5py.Group:
+    """``/optimize``: the optimum, its search history and settings."""
+    g = f.create_group("optimize")
+    put(g, "clamp_forces_n", res.clamp_forces_n, "N", "optimum (or least-violating candidate when not stable)")
+    put(g, "norm_n", res.norm_n, "N", "objective ||F_c||_2")
+    put(g, "stable", bool(res.stable), "")
+    put(g, "method", res.method, "")
+    put(g, "criterion", res.criterion, "")
+    put(g, "evaluations", res.evaluations, "1", "stability evaluations used")
+    put(g, "upper_bound_n", res.upper_bound_n, "N", "upper bound in force at the end (grown when nothing was stable)")
+    put(g, "wall_time_s", res.wall_time_s, "s")
+    put(g, "seed", res.seed, "1", "PSO seed (-1 for the deterministic grid)")
+    put(g, "message", res.message, "")
+    h = g.create_group("history")
+    put(h, "gbest_norm_n", res.history_gbest_norm_n, "N", "global best after each iteration (grid: each refinement)")
+    put(h, "gbest_clamp_forces_n", res.history_gbest_clamp_forces_n, "N")
+    put(h, "gbest_stable", res.history_gbest_stable, "")
+    s = g.create_group("settings")
+    for key, value in settings.__dict__.items():
+        put(s, key, value, "N" if key.endswith("_n") else "1")
+    return g
+
+
+def write_schedule(path, study, rows) -> None:
+    """``schedule.h5``: the clamping schedule of every pass (rows: dicts from pass files)."""
+    with result_file(path, study, "schedule", 0) as f:
+        g = f.create_group("schedule")
+        put(g, "pass_index", [r["pass_index"] for r in rows], "1")
+        put(g, "level", [r["level"] for r in rows], "1")
+        put(g, "clamp_forces_n", np.array([r["clamp_forces_n"] for r in rows]), "N")
+        put(g, "norm_n", [r["norm_n"] for r in rows], "N")
+        put(g, "stable", np.array([r["stable"] for r in rows], bool), "")
+        put(g, "limiting_contact", [r["limiting_contact"] for r in rows], "")
+        put(g, "limiting_check", [r["limiting_check"] for r in rows], "")
+        put(g, "evaluations", [r["evaluations"] for r in rows], "1")
+        put(g, "clamp_names", list(study.fixture.clamp_names), "")
+        put(g, "method", rows[0]["method"] if rows else "", "")
+        put(g, "criterion", rows[0]["criterion"] if rows else "", "")
+
+
+def read_pass_summary(path) -> dict:
+    """The schedule's row of one pass from its optimize.h5 (deterministic content only)."""
+    with h5py.File(path, "r") as f:
+        o, s = f["optimize"], f["stability"]
+        return {
+            "pass_index": int(f.attrs["pass_index"]),
+            "clamp_forces_n": o["clamp_forces_n"][()],
+            "norm_n": float(o["norm_n"][()]),
+            "stable": bool(o["stable"][()]),
+            "method": o["method"][()].decode(),
+            "criterion": o["criterion"][()].decode(),
+            "evaluations": int(o["evaluations"][()]),
+            "limiting_contact": s["limiting_contact"][()].decode(),
+            "limiting_check": s["limiting_check"][()].decode(),
+        }

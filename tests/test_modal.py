@@ -62,7 +62,7 @@ def test_frequencies_rise_as_material_is_removed(pocket):
 
 @pytest.fixture(scope="module")
 def flex(pocket):
-    return {k: flexible_modal(pocket, k, f, 6, element_size_m=0.025, patch_half_size_m=0.010)
+    return {k: flexible_modal(pocket, k, f, 6, element_size_m=0.05, patch_half_size_m=0.010)
             for k, f in ((1, FIRST), (480, LAST))}
 
 
@@ -81,7 +81,7 @@ def test_fe_against_rigid_with_fe_workpiece_stiffness(pocket, flex, k, forces):
 
 
 def test_fe_frequencies_rise_from_first_to_last_pass(pocket, flex):
-    last_equal = flexible_modal(pocket, 480, FIRST, 6, element_size_m=0.025, patch_half_size_m=0.010)
+    last_equal = flexible_modal(pocket, 480, FIRST, 6, element_size_m=0.05, patch_half_size_m=0.010)
     assert np.all(last_equal.modes.frequencies_hz > flex[1].modes.frequencies_hz)
 
 

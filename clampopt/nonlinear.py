@@ -1,0 +1,681 @@
+"""Nonlinear time-domain check, "the arbiter" (MODEL.md Section 7, check 4).
+
+The rigid workpiece (6 DOF ``q = (u, theta)`` about the centre of mass at one sampled tool
+position, MODEL.md 1 and 4) is integrated in time on NONLINEAR contacts, starting from the
+static clamping state (MODEL.md 3) and driven by the kinematic cutting force of that
+position. The check holds when no contact separates after the entry transient and the
+workpiece's mean position stops drifting.
+
+Model (the choices MODEL.md leaves open are marked *)
+-----------------------------------------------------
+
+* **Normal law.** Contact ``i`` pushes with ``P_i = P(delta_i - d_zi)``, the inverse of the
+  Hertz-in-series law ``delta = kappa P^(2/3) + c_n P`` of MODEL.md 2
+  (:meth:`ContactLaws.normal_force_n`), ``delta_i`` its static approach and ``d_zi`` the
+  local normal motion of the workpiece (``> 0`` away from the element). ``P = 0`` when the
+  approach is lost (separation); re-contact is automatic.
+* **Clamps*.** ``clamp_model="locked"`` (default): the clamp is force-controlled while the
+  workpiece is clamped, which sets its preload ``F_c`` (eq. (18), the static state), and the
+  actuator does not move during the cut: its tip is a fixed support behind the same
+  Hertz-element-workpiece chain as a locator, so ``P_c = P(delta_c - d_zc)``. This is the
+  clamp of the linear dynamics the arbiter verifies (MODEL.md 4 puts the clamp's contact
+  spring into ``K``), and it is what a real actuator does at the fixture's frequencies
+  (200-600 Hz): a screw or toggle clamp is mechanically locked, and the pressure supply of
+  a hydraulic clamp cannot move oil at the tooth frequency (its oil column adds further
+  series stiffness, not included). ``clamp_model="force"``: the ideal force-controlled
+  limit (an actuator infinitely compliant at every frequency, e.g. a pneumatic clamp
+  with a large reservoir): ``P_c = F_c`` at all times, the tip follows the workpiece
+  (it cannot separate) and the clamp adds no normal stiffness. Either way the clamp's
+  tangential spring and friction act as at a locator.
+* **Tangential law*.** Elastic springs of stiffness ``k_tj(P) = 1/(c0 P^(-1/3) + c1_j)``
+  (Mindlin at the CURRENT normal force in series with the element and the workpiece,
+  MODEL.md 2) with Coulomb stick/slip by a return mapping on the friction cone each step.
+  Default ``tangential_model="elastic"``: ``Q = Q_ref - k_t(P) u`` with ``u`` (local) the
+  elastic tangential displacement since the reference state, which is the static state
+  (``Q_ref = Q_static``, ``u = 0`` at the start) or, after a separation, the unloaded
+  contact (``Q_ref = 0``). Each step ``Q_trial = Q_ref - k_t(P_n+1) (u_n + d_t,n+1 -
+  d_t,n)``; if ``|Q_trial| > mu P``, ``Q = mu P Q_trial/|Q_trial|`` (radial return, exact
+  for the isotropic tangential springs of the configurations), the difference
+  ``(Q - Q_trial)/k_t`` is slip, accumulated per contact, and ``u = (Q_ref - Q)/k_t``.
+  This is MODEL.md 7 check 2's ``Q(t) = Q - k_t d_t(t)`` with the stiffness following the
+  normal force and with slip. It is elastic in the strict sense: while a contact sticks
+  its force is a function of the current configuration, so a sticking workpiece cannot
+  drift, and it linearises exactly to the linear model. Alternatives, for comparison:
+  ``"incremental"``, the rate form ``Q_n+1 = Q_n - k_t(P) dd_t``: with ``k_t`` following
+  ``P`` it is hypo-elastic, the work of a closed cycle of ``(P, d_t)`` does not vanish,
+  and it ratchets with no slip at all (measured on the example with friction unlimited:
+  1.6e-5 m/rev at the paper's forces, 160 times the drift tolerance; with friction,
+  5.6e-7 m/rev at forces where the elastic law settles to no drift), an artefact that
+  would decide the verdict, so it is not the default. ``"secant"``,
+  ``Q = -k_t(P) e`` with ``e`` the deformation from the unloaded contact: elastic too,
+  but it adds the first-order coupling ``(dk_t/dP) e dP`` that the linear model lacks (2-3
+  % of the dynamic contact forces at small amplitude in the example). ``"preload"``:
+  ``k_t`` fixed at the static preload. A separated contact carries no force.
+* **Start.** ``q = 0, q' = 0`` with the static forces ``(P_i, Q_i)`` of
+  :func:`clampopt.statics.solve_static`. Gravity is represented by minus the contact
+  wrench evaluated by this module's own force routine at ``q = 0``, so the discrete system
+  is in equilibrium there exactly; the difference to the true weight (the static solver's
+  and the Hertz inversion's round-off, ~1e-9 N) is reported as ``initial_residual_n``.
+* **Damping*.** Rayleigh ``C = alpha M + beta K_lin`` (``K_lin`` the contact stiffness
+  linearised at the static preload, MODEL.md 4) acting on the ELASTIC part of the motion
+  (``damping_model="elastic"``, default): ``F_d = -C v_el`` with
+  ``v_el = v - K_lin^-1 W diag(k_lin) s'``, ``s'`` the local inelastic rates (slip; the
+  whole local motion of a separated contact; the normal motion of a ``force`` clamp).
+  While every contact sticks, ``v_el = v`` and the damping is exactly the linear
+  model's; a workpiece sliding rigidly on its contacts is not damped, as no contact
+  deforms (plain ``C v``, ``damping_model="absolute"``, holds gross slip back by a
+  viscous drag ``alpha m v`` that no part of the fixture provides, and so hides part
+  of the drift this check looks for). The inelastic rate is extrapolated from the last
+  two steps to the step's midpoint (second order; the sliding-block test meets the
+  Coulomb acceleration to 1e-8).
+* **Drive.** The kinematic cutting generalised force of the position,
+  ``setup.generalized_force[p]``, periodic over the revolution and linearly interpolated
+  between its samples (a force jump is smeared over one sample, 1/256 revolution in the
+  example, well above every fixture mode's frequency), scaled by ``load_scale`` and
+  ramped up linearly over ``ramp_revolutions`` (default 1) so that the start is not an
+  impact. ``constant_load`` (6,) replaces it by a constant generalised force (tests).
+* **Integrator*.** Central differences with half-step velocities (explicit for the contact
+  forces, the linear damping averaged over the step):
+  ``(M + dt/2 C) v_n+1/2 = (M - dt/2 C) v_n-1/2 + dt (F(q_n) + C v_inel)``,
+  ``q_n+1 = q_n + dt v_n+1/2``. Second-order, conditionally stable for ``dt < 2/omega``;
+  the default step is ``dt <= dt_factor * 2/omega_max`` (``dt_factor = 0.1``) with
+  ``omega_max`` the highest mode of the linearised system (Hertz stiffening by a factor 2
+  in force raises it by 12 %), rounded down to a whole number of steps per force sample.
+  The loop is compiled with numba; one position of the example over 20 revolutions
+  takes ~0.1 s once compiled. ``check_convergence=True`` repeats the run at ``dt/2``.
+
+Outputs per run: :class:`NonlinearResult` (histories decimated to the setup's sampling).
+Drift: the workpiece's mean position over each revolution, its change per revolution
+averaged over the last ``drift_window`` revolutions; ``contact_drift_per_rev_m`` is that
+drift at every contact point (translation and rotation together), and the verdict uses
+the largest of it and the centre of mass's. ``stable`` = no separation after the
+transient (``min P <= 0`` at some contact, or a contact-loss event) and drift per
+revolution below ``drift_tol_m``. A contact that is lifted off in the static state
+already counts as separated.
+
+Limits: small rotations and displacements (contact points and moment arms stay where
+they are: gross slip is detected, not followed far; a drifting result is reliable as a
+verdict, its positions after millimetres of drift are not), a rigid workpiece, no
+regenerative chip (the kinematic force of a chatter-free cut, as in the steady route), a
+secant tangential spring rather than the full Mindlin-Deresiewicz load-history
+dependence, no actuator stiffness or force-control bandwidth for the clamps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from .config import Study
+from .simulate import PassSetup
+from .statics import StaticSolution, solve_static
+
+CLAMP_MODELS = ("locked", "force")
+#: tangential spring laws: "elastic" Q = Q_ref - k_t(P) u (u: elastic tangential displacement
+#: from the reference state, the static state or, after a separation, the unloaded contact);
+#: "incremental" Q_n+1 = Q_n - k_t(P) dd (hypo-elastic rate form); "secant" Q = -k_t(P) e
+#: (e: elastic deformation from the unloaded contact); "preload" as "elastic" with k_t at
+#: the static preload
+TANGENTIAL_MODELS = ("elastic", "incremental", "secant", "preload")
+DAMPING_MODELS = ("elastic", "absolute")
+
+#: relative tolerance on the friction cone before a trial force counts as slipping
+#: (the static solution lies on the cone to the solver's round-off)
+CONE_TOLERANCE = 1e-10
+
+
+# --------------------------------------------------------------------------- kernel
+
+
+@njit(cache=True)
+def _series_force(approach, kappa, lin):
+    """P from delta = kappa P^(2/3) + lin P (scalar; 0 when delta <= 0). Same Newton
+    iteration as :func:`clampopt.contact.series_normal_force`."""
+    if approach <= 0.0:
+        return 0.0
+    s = math.sqrt(approach / kappa)
+    if lin > 0.0:
+        s = min(s, np.cbrt(approach / lin))
+        for _ in range(30):
+            f = (lin * s + kappa) * s * s - approach
+            df = (3.0 * lin * s + 2.0 * kappa) * s
+            step = f / df
+            s -= step
+            if step <= 1e-15 * s:
+                break
+    return s * s * s
+
+
+@njit(cache=True)
+def _contact_forces(d, d_prev, q_ref, u_t, q_t, mode, k_pre, delta, kappa, lin, c0, c1, mu, force_clamp,
+                    clamp_force, x, inel, slip, p_out):
+    """Local contact forces x (3 n_c) at local displacements d.
+
+    Tangential state, updated in place (see :data:`TANGENTIAL_MODELS`): modes 0 "elastic",
+    2 "secant" and 3 "preload" use ``Q = q_ref - k_t u_t`` with ``u_t`` (n_c, 2) the elastic
+    tangential displacement from the reference state ``q_ref`` (n_c, 2) (``k_t`` at the
+    current P; at the static preload ``k_pre`` in mode 3 where that is non-zero); mode 1
+    "incremental" updates the force ``q_t`` itself, ``Q_trial = Q_n - k_t(P) dd``. inel
+    (3 n_c): inelastic local displacement increments of the step (slip, the motion of a
+    separated contact, the normal motion of a force clamp); slip (n_c): slip magnitude of
+    the step; p_out (n_c): normal forces."""
+    n_c = delta.shape[0]
+    for i in range(n_c):
+        j = 3 * i
+        dx = d[j] - d_prev[j]
+        dy = d[j + 1] - d_prev[j + 1]
+        dz = d[j + 2] - d_prev[j + 2]
+        inel[j] = 0.0
+        inel[j + 1] = 0.0
+        inel[j + 2] = 0.0
+        slip[i] = 0.0
+        if force_clamp[i]:
+            p = clamp_force[i]
+            inel[j + 2] = dz
+        else:
+            p = _series_force(delta[i] - d[j + 2], kappa[i], lin[i])
+        p_out[i] = p
+        if p <= 0.0:
+            # separated: no force; a later contact starts from an unloaded reference
+            q_t[i, 0] = 0.0
+            q_t[i, 1] = 0.0
+            q_ref[i, 0] = 0.0
+            q_ref[i, 1] = 0.0
+            u_t[i, 0] = 0.0
+            u_t[i, 1] = 0.0
+            inel[j] = dx
+            inel[j + 1] = dy
+            inel[j + 2] = dz
+            x[j] = 0.0
+            x[j + 1] = 0.0
+            x[j + 2] = 0.0
+            continue
+        if mode == 3 and k_pre[i, 0] > 0.0:
+            kx = k_pre[i, 0]
+            ky = k_pre[i, 1]
+        else:
+            soft = c0[i] / np.cbrt(p)
+            kx = 1.0 / (soft + c1[i, 0])
+            ky = 1.0 / (soft + c1[i, 1])
+        if mode == 1:
+            tx = q_t[i, 0] - kx * dx
+            ty = q_t[i, 1] - ky * dy
+        else:
+            tx = q_ref[i, 0] - kx * (u_t[i, 0] + dx)
+            ty = q_ref[i, 1] - ky * (u_t[i, 1] + dy)
+        norm = math.sqrt(tx * tx + ty * ty)
+        cap = mu[i] * p
+        if norm > cap * (1.0 + CONE_TOLERANCE):
+            f = cap / norm
+            nx = tx * f
+            ny = ty * f
+            sx = (nx - tx) / kx
+            sy = (ny - ty) / ky
+            inel[j] = sx
+            inel[j + 1] = sy
+            slip[i] = math.sqrt(sx * sx + sy * sy)
+            tx = nx
+            ty = ny
+        q_t[i, 0] = tx
+        q_t[i, 1] = ty
+        u_t[i, 0] = (q_ref[i, 0] - tx) / kx
+        u_t[i, 1] = (q_ref[i, 1] - ty) / ky
+        x[j] = tx
+        x[j + 1] = ty
+        x[j + 2] = p
+
+
+@njit(cache=True)
+def _integrate(n_steps, steps_per_rev, ramp_steps, decimate, dt, a_vel, b_vel, wrench, v_inel_map, load,
+               const_force, mode, k_pre, delta, kappa, lin, c0, c1, mu, force_clamp, clamp_force, q_ref0, u_t0,
+               p_init, q_t0):
+    """Central-difference integration; returns histories and per-revolution statistics."""
+    n_dof = 6
+    n_c = delta.shape[0]
+    n3 = 3 * n_c
+    n_rev = (n_steps + steps_per_rev - 1) // steps_per_rev
+    n_hist = (n_steps + decimate - 1) // decimate
+    hist_q = np.zeros((n_hist, n_dof))
+    hist_x = np.zeros((n_hist, n_c, 3))
+    min_p = np.full((n_rev, n_c), np.inf)
+    max_p = np.full((n_rev, n_c), -np.inf)
+    slip_rev = np.zeros((n_rev, n_c))
+    sep_rev = np.zeros((n_rev, n_c), np.int64)
+    mean_q = np.zeros((n_rev, n_dof))
+    q = np.zeros(n_dof)
+    v = np.zeros(n_dof)
+    d = np.zeros(n3)
+    d_prev = np.zeros(n3)
+    x = np.zeros(n3)
+    inel = np.zeros(n3)
+    inel_prev = np.zeros(n3)
+    slip = np.zeros(n_c)
+    p_now = np.zeros(n_c)
+    p_prev = np.zeros(n_c)
+    q_ref = q_ref0.copy()
+    q_t = q_t0.copy()
+    u_t = u_t0.copy()
+    force = np.zeros(n_dof)
+    rhs = np.zeros(n_dof)
+    vn = np.zeros(n_dof)
+    for i in range(n_c):
+        p_prev[i] = p_init[i]
+    n_load = load.shape[0]
+    for n in range(n_steps):
+        # local contact displacements d = W^T q
+        for k in range(n3):
+            s = 0.0
+            for a in range(n_dof):
+                s += wrench[a, k] * q[a]
+            d[k] = s
+        _contact_forces(d, d_prev, q_ref, u_t, q_t, mode, k_pre, delta, kappa, lin, c0, c1, mu, force_clamp,
+                        clamp_force, x, inel, slip, p_now)
+        scale = 1.0
+        if ramp_steps > 0 and n < ramp_steps:
+            scale = n / ramp_steps
+        row = n % n_load
+        for a in range(n_dof):
+            s = const_force[a] + scale * load[row, a]
+            for k in range(n3):
+                s += wrench[a, k] * x[k]
+            force[a] = s
+        # elastic-motion damping: add C v_inel, v_inel = K^-1 W diag(k) (inelastic rate).
+        # The increments of the last two steps are rates at n - 1/2 and n - 3/2; the
+        # damping acts at n: extrapolate (second order)
+        for a in range(n_dof):
+            s = force[a]
+            for k in range(n3):
+                s += v_inel_map[a, k] * (1.5 * inel[k] - 0.5 * inel_prev[k]) / dt
+            rhs[a] = s
+        for k in range(n3):
+            inel_prev[k] = inel[k]
+        for a in range(n_dof):
+            s = 0.0
+            for b in range(n_dof):
+                s += a_vel[a, b] * v[b] + b_vel[a, b] * rhs[b]
+            vn[a] = s
+        # statistics of the state at step n
+        r = n // steps_per_rev
+        for i in range(n_c):
+            p = p_now[i]
+            if p < min_p[r, i]:
+                min_p[r, i] = p
+            if p > max_p[r, i]:
+                max_p[r, i] = p
+            slip_rev[r, i] += slip[i]
+            if p <= 0.0 and p_prev[i] > 0.0:
+                sep_rev[r, i] += 1
+            p_prev[i] = p
+        for a in range(n_dof):
+            mean_q[r, a] += q[a]
+        if n % decimate == 0:
+            h = n // decimate
+            for a in range(n_dof):
+                hist_q[h, a] = q[a]
+            for i in range(n_c):
+                for c in range(3):
+                    hist_x[h, i, c] = x[3 * i + c]
+        # advance
+        for k in range(n3):
+            d_prev[k] = d[k]
+        for a in range(n_dof):
+            v[a] = vn[a]
+            q[a] += dt * vn[a]
+    for r in range(n_rev):
+        count = min(steps_per_rev, n_steps - r * steps_per_rev)
+        for a in range(n_dof):
+            mean_q[r, a] /= count
+    return hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearResult:
+    """Nonlinear time-domain response at one sampled tool position (SI, local contact
+    frames; arrays over contacts in the fixture's order, locators first)."""
+
+    names: tuple
+    position_index: int
+    clamp_forces_n: np.ndarray  # (n_clamps,)
+    clamp_model: str
+    tangential_model: str
+    damping_model: str
+    dt_s: float
+    steps_per_revolution: int
+    revolutions: int
+    ramp_revolutions: float
+    transient_revolutions: int
+    drift_window: int
+    omega_max_rad_per_s: float  # highest mode of the linearised system
+    time_s: np.ndarray  # (n_h,) history samples
+    displacement: np.ndarray  # (n_h, 6) q = (u, theta) about the centre of mass
+    normal_force_n: np.ndarray  # (n_h, n_c)
+    tangential_force_n: np.ndarray  # (n_h, n_c, 2)
+    static_normal_force_n: np.ndarray  # (n_c,)
+    static_tangential_force_n: np.ndarray  # (n_c, 2)
+    min_normal_force_per_rev_n: np.ndarray  # (n_rev, n_c)
+    max_normal_force_per_rev_n: np.ndarray  # (n_rev, n_c)
+    slip_per_revolution_history_m: np.ndarray  # (n_rev, n_c) slip path length in each revolution
+    separation_events_per_rev: np.ndarray  # (n_rev, n_c) contact-loss events starting in each revolution
+    mean_position: np.ndarray  # (n_rev, 6) mean q over each revolution
+    min_normal_force_n: np.ndarray  # (n_c,) after the transient
+    max_normal_force_n: np.ndarray  # (n_c,) after the transient
+    slip_per_rev_m: np.ndarray  # (n_c,) mean slip path per revolution after the transient
+    separation_events: np.ndarray  # (n_c,) contact-loss events after the transient
+    separation_events_total: np.ndarray  # (n_c,) including the entry transient
+    drift_per_rev_m: np.ndarray  # (3,) centre-of-mass translation drift per revolution
+    drift_rotation_per_rev_rad: np.ndarray  # (3,)
+    contact_drift_per_rev_m: np.ndarray  # (n_c,) |drift| of each contact point per revolution
+    drift_tol_m: float
+    initial_residual_n: np.ndarray  # (6,) weight + static contact wrench as evaluated here
+    convergence: dict | None = field(default=None)
+
+    @property
+    def separated_contacts(self) -> np.ndarray:
+        """(n_c,) bool: the contact carried no force at some instant after the entry
+        transient (a separation event, or lifted off for the whole window)."""
+        return (self.min_normal_force_n <= 0.0) | (self.separation_events > 0)
+
+    @property
+    def separated(self) -> bool:
+        """Some contact lost its approach after the entry transient."""
+        return bool(np.any(self.separated_contacts))
+
+    @property
+    def max_drift_per_rev_m(self) -> float:
+        """Largest drift per revolution of the centre of mass and of the contact points."""
+        return float(max(np.linalg.norm(self.drift_per_rev_m), np.max(self.contact_drift_per_rev_m, initial=0.0)))
+
+    @property
+    def drifting(self) -> bool:
+        return self.max_drift_per_rev_m > self.drift_tol_m
+
+    @property
+    def stable(self) -> bool:
+        """Check 4 holds: no separation after the transient and no drift."""
+        return not self.separated and not self.drifting
+
+    def summary(self) -> str:
+        lines = [f"nonlinear check, position {self.position_index}, clamp forces "
+                 f"{np.array2string(self.clamp_forces_n, precision=1)} N ({self.clamp_model} clamps), "
+                 f"{self.revolutions} rev, dt {self.dt_s:.3g} s: "
+                 f"{'holds' if self.stable else 'FAILS'}"
+                 f" (drift {self.max_drift_per_rev_m:.3g} m/rev, tol {self.drift_tol_m:.3g})"]
+        lines.append("contact  P_static (N)  min P (N)  max P (N)  slip/rev (um)  separations  separated")
+        sep = self.separated_contacts
+        for i, n in enumerate(self.names):
+            lines.append(f"{n:>7} {self.static_normal_force_n[i]:13.1f} {self.min_normal_force_n[i]:10.1f} "
+                         f"{self.max_normal_force_n[i]:10.1f} {1e6 * self.slip_per_rev_m[i]:14.4g} "
+                         f"{int(self.separation_events[i]):12d}  {'yes' if sep[i] else 'no'}")
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearPassResult:
+    """Nonlinear check at several sampled positions of a pass."""
+
+    positions: np.ndarray  # (n_pos,) sampled-position indices
+    min_normal_force_n: np.ndarray  # (n_pos, n_c)
+    slip_per_rev_m: np.ndarray  # (n_pos, n_c)
+    separation_events: np.ndarray  # (n_pos, n_c)
+    drift_per_rev_m: np.ndarray  # (n_pos, 3)
+    contact_drift_per_rev_m: np.ndarray  # (n_pos, n_c)
+    stable_at: np.ndarray  # (n_pos,) bool
+    results: tuple  # NonlinearResult per position
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.stable_at))
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def linear_matrices(setup: PassSetup, position_index: int, static: StaticSolution, damping):
+    """M, K_lin, C = alpha M + beta K_lin and the contact stiffness (n_c, 3) at the preload."""
+    m = setup.mass_matrix[position_index]
+    w = setup.wrench[position_index]
+    k_c = static.stiffness_n_per_m
+    k = (w * k_c.ravel()) @ w.T
+    c = damping.alpha_per_s * m + damping.beta_s * k
+    return m, k, c, k_c
+
+
+def _steps_per_revolution(steps_per_tooth_or_dt, n_samples: int, flutes: int, rev_s: float, dt_max: float) -> int:
+    if steps_per_tooth_or_dt is None:
+        sub = max(1, math.ceil((rev_s / n_samples) / dt_max))
+        return n_samples * sub
+    if isinstance(steps_per_tooth_or_dt, (int, np.integer)):
+        if steps_per_tooth_or_dt < 1:
+            raise ValueError("steps_per_tooth_or_dt: steps per tooth must be >= 1")
+        return int(steps_per_tooth_or_dt) * flutes
+    dt = float(steps_per_tooth_or_dt)
+    if not dt > 0:
+        raise ValueError("steps_per_tooth_or_dt: a time step must be positive")
+    return max(1, math.ceil(rev_s / dt * (1 - 1e-12)))
+
+
+def _load_table(setup: PassSetup, position_index: int, steps_per_rev: int) -> np.ndarray:
+    """The periodic cutting generalised force at the step times, linearly interpolated."""
+    g = setup.generalized_force[position_index]  # (n_t, 6)
+    n_t = g.shape[0]
+    s = np.arange(steps_per_rev) * (n_t / steps_per_rev)
+    i0 = np.floor(s).astype(int) % n_t
+    i1 = (i0 + 1) % n_t
+    w = (s - np.floor(s))[:, None]
+    return np.ascontiguousarray((1 - w) * g[i0] + w * g[i1])
+
+
+def simulate_nonlinear(study: Study, setup: PassSetup, position_index: int, clamp_forces_n, revolutions=None,
+                       steps_per_tooth_or_dt=None, drift_tol_m: float = 1e-7, load_scale: float = 1.0,
+                       constant_load=None, *, clamp_model: str = "locked", tangential_model: str = "elastic",
+                       damping_model: str = "elastic", ramp_revolutions: float = 1.0,
+                       transient_revolutions: int | None = None, drift_window: int | None = None,
+                       dt_factor: float = 0.1, check_convergence: bool = False,
+                       static: StaticSolution | None = None,
+                       steps_per_revolution: int | None = None) -> NonlinearResult:
+    """Nonlinear time-domain check (MODEL.md 7, check 4) at one sampled tool position.
+
+    ``revolutions``: default ``study.spec.analysis.revolutions``. ``steps_per_tooth_or_dt``:
+    None (step from ``dt_factor * 2/omega_max``, a whole number of steps per force
+    sample), an int (steps per tooth period) or a float (time step in s, rounded down to a
+    whole number of steps per revolution). ``constant_load`` (6,): a constant generalised
+    force about the centre of mass instead of the cutting force (ramped like it).
+    ``transient_revolutions``: revolutions excluded from the minimum force, slip and
+    separation statistics (default ``ceil(ramp) + 4``, at most ``revolutions - 2``).
+    ``drift_window``: revolutions over which the drift per revolution is averaged
+    (default ``min(5, revolutions - transient - 1)``). ``static``: the static solution at
+    the position, if already solved. ``steps_per_revolution`` overrides the step choice.
+    ``check_convergence``: repeat at half the step and store the changes in
+    ``result.convergence``. See the module docstring for the model."""
+    if clamp_model not in CLAMP_MODELS:
+        raise ValueError(f"clamp_model {clamp_model!r}: use one of {CLAMP_MODELS}")
+    if tangential_model not in TANGENTIAL_MODELS:
+        raise ValueError(f"tangential_model {tangential_model!r}: use one of {TANGENTIAL_MODELS}")
+    mode = TANGENTIAL_MODELS.index(tangential_model)
+    if damping_model not in DAMPING_MODELS:
+        raise ValueError(f"damping_model {damping_model!r}: use one of {DAMPING_MODELS}")
+    fx = study.fixture
+    n_c = fx.n_contacts
+    p_idx = int(position_index)
+    if not 0 <= p_idx < setup.n_positions:
+        raise ValueError(f"position_index {position_index}: the setup has positions 0..{setup.n_positions - 1}")
+    fc = np.asarray(clamp_forces_n, float).ravel()
+    n_rev = int(revolutions if revolutions is not None else study.spec.analysis.revolutions)
+    if n_rev < 3:
+        raise ValueError("revolutions: at least 3 (a transient and two revolutions to measure drift)")
+    if transient_revolutions is None:
+        transient_revolutions = min(math.ceil(ramp_revolutions) + 4, n_rev - 2)
+    transient_revolutions = int(max(0, transient_revolutions))
+    if transient_revolutions > n_rev - 2:
+        raise ValueError("transient_revolutions must leave at least two revolutions")
+    if drift_window is None:
+        drift_window = min(5, n_rev - transient_revolutions - 1)
+    drift_window = int(drift_window)
+    if not 1 <= drift_window <= n_rev - 1:
+        raise ValueError("drift_window must be between 1 and revolutions - 1")
+
+    problem = setup.problems[p_idx]
+    laws = problem.laws
+    if static is None:
+        static = solve_static(problem, fc)
+    m, k, c, k_c = linear_matrices(setup, p_idx, static, study.damping)
+    w2 = scipy.linalg.eigh(k, m, eigvals_only=True)
+    omega_max = float(np.sqrt(max(w2.max(), 0.0)))
+    rev_s = 2 * np.pi / setup.spindle_omega_rad_per_s
+    n_samples = setup.generalized_force.shape[1]
+    if steps_per_revolution is not None:
+        spr = int(steps_per_revolution)
+    else:
+        spr = _steps_per_revolution(steps_per_tooth_or_dt, n_samples, study.cutting.flutes, rev_s,
+                                    dt_factor * 2.0 / omega_max)
+    dt = rev_s / spr
+    if dt * omega_max >= 1.8:
+        raise ValueError(f"time step {dt:.3g} s is too large for the highest contact mode "
+                         f"({omega_max / (2 * np.pi):.4g} Hz): central differences need dt < 2/omega")
+
+    # elastic-motion damping map: v_inel = K^-1 W diag(k) s', C v_inel added to the force
+    wr = np.ascontiguousarray(setup.wrench[p_idx])
+    try:
+        kinv_wk = np.linalg.solve(k, wr * k_c.ravel())
+    except np.linalg.LinAlgError:
+        kinv_wk = np.linalg.pinv(k) @ (wr * k_c.ravel())
+    v_inel_map = np.ascontiguousarray(c @ kinv_wk) if damping_model == "elastic" else np.zeros_like(wr)
+    lhs = m + 0.5 * dt * c
+    a_vel = np.linalg.solve(lhs, m - 0.5 * dt * c)
+    b_vel = dt * np.linalg.inv(lhs)
+
+    force_clamp = np.zeros(n_c, np.bool_)
+    clamp_force = np.zeros(n_c)
+    clamp_force[fx.n_locators:] = fc
+    if clamp_model == "force":
+        force_clamp[fx.n_locators:] = True
+    delta = laws.normal_approach_m(static.normal_force_n)
+    kappa = np.ascontiguousarray(laws.hertz_kappa, float)
+    lin = np.ascontiguousarray(laws.normal_linear_compliance_m_per_n, float)
+    c0 = np.ascontiguousarray(laws.mindlin_c0, float)
+    c1 = np.ascontiguousarray(laws.tangential_linear_compliance_m_per_n, float)
+    mu = np.ascontiguousarray(laws.friction_coefficient, float)
+    q_static = np.ascontiguousarray(static.tangential_force_n, float).copy()
+    k_pre = np.ascontiguousarray(k_c[:, :2], float)
+    if tangential_model == "secant":
+        # reference: the unloaded contact, deformed by the static tangential force
+        q_ref0 = np.zeros_like(q_static)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u_t0 = np.ascontiguousarray(np.where(k_pre > 0, -q_static / k_pre, 0.0))
+    else:
+        q_ref0 = q_static
+        u_t0 = np.zeros_like(q_static)
+
+    # forces at q = 0 as this module evaluates them: they replace the weight exactly
+    x0 = np.zeros(3 * n_c)
+    p0 = np.zeros(n_c)
+    _contact_forces(np.zeros(3 * n_c), np.zeros(3 * n_c), q_ref0.copy(), u_t0.copy(), q_static.copy(),
+                    mode, k_pre, delta, kappa, lin, c0, c1, mu, force_clamp, clamp_force, x0, np.zeros(3 * n_c),
+                    np.zeros(n_c), p0)
+    contact_wrench0 = wr @ x0
+    initial_residual = contact_wrench0 + problem.gravity_wrench
+    const_force = -contact_wrench0
+    if constant_load is not None:
+        # a constant load is ramped like the cutting force: a one-row periodic table
+        load = np.asarray(constant_load, float).reshape(1, 6) * load_scale
+    else:
+        load = _load_table(setup, p_idx, spr) * load_scale
+
+    n_steps = n_rev * spr
+    ramp_steps = int(round(ramp_revolutions * spr))
+    decimate = max(1, spr // n_samples)
+    hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q = _integrate(
+        n_steps, spr, ramp_steps, decimate, dt, a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load),
+        const_force, mode, k_pre, delta, kappa, lin, c0, c1, mu, force_clamp, clamp_force, q_ref0, u_t0, p0,
+        q_static)
+
+    after = slice(transient_revolutions, n_rev)
+    n_after = n_rev - transient_revolutions
+    dq = (mean_q[-1] - mean_q[-1 - drift_window]) / drift_window
+    arms = fx.positions_m - setup.masses[p_idx].center_of_mass_m
+    contact_drift = np.linalg.norm(dq[:3] + np.cross(dq[3:], arms), axis=1)
+    result = NonlinearResult(
+        names=fx.names,
+        position_index=p_idx,
+        clamp_forces_n=fc,
+        clamp_model=clamp_model,
+        tangential_model=tangential_model,
+        damping_model=damping_model,
+        dt_s=dt,
+        steps_per_revolution=spr,
+        revolutions=n_rev,
+        ramp_revolutions=float(ramp_revolutions),
+        transient_revolutions=transient_revolutions,
+        drift_window=drift_window,
+        omega_max_rad_per_s=omega_max,
+        time_s=np.arange(hist_q.shape[0]) * decimate * dt,
+        displacement=hist_q,
+        normal_force_n=hist_x[:, :, 2].copy(),
+        tangential_force_n=hist_x[:, :, :2].copy(),
+        static_normal_force_n=static.normal_force_n.copy(),
+        static_tangential_force_n=static.tangential_force_n.copy(),
+        min_normal_force_per_rev_n=min_p,
+        max_normal_force_per_rev_n=max_p,
+        slip_per_revolution_history_m=slip_rev,
+        separation_events_per_rev=sep_rev,
+        mean_position=mean_q,
+        min_normal_force_n=min_p[after].min(axis=0),
+        max_normal_force_n=max_p[after].max(axis=0),
+        slip_per_rev_m=slip_rev[after].sum(axis=0) / n_after,
+        separation_events=sep_rev[after].sum(axis=0),
+        separation_events_total=sep_rev.sum(axis=0),
+        drift_per_rev_m=dq[:3].copy(),
+        drift_rotation_per_rev_rad=dq[3:].copy(),
+        contact_drift_per_rev_m=contact_drift,
+        drift_tol_m=float(drift_tol_m),
+        initial_residual_n=initial_residual,
+    )
+    if not check_convergence:
+        return result
+    fine = simulate_nonlinear(study, setup, p_idx, fc, n_rev, None, drift_tol_m, load_scale, constant_load,
+                              clamp_model=clamp_model, tangential_model=tangential_model,
+                              damping_model=damping_model,
+                              ramp_revolutions=ramp_revolutions,
+                              transient_revolutions=transient_revolutions, drift_window=drift_window,
+                              static=static, steps_per_revolution=2 * spr)
+    scale_p = np.maximum(np.abs(result.static_normal_force_n), 1.0)
+    conv = {
+        "dt_half_s": fine.dt_s,
+        "min_normal_force_n_half_dt": fine.min_normal_force_n,
+        "min_normal_force_rel_change": float(np.max(np.abs(fine.min_normal_force_n - result.min_normal_force_n)
+                                                    / scale_p)),
+        "max_drift_per_rev_m_half_dt": fine.max_drift_per_rev_m,
+        "drift_change_m_per_rev": abs(fine.max_drift_per_rev_m - result.max_drift_per_rev_m),
+        "stable_half_dt": fine.stable,
+    }
+    return _with(result, convergence=conv)
+
+
+def _with(result: NonlinearResult, **changes) -> NonlinearResult:
+    from dataclasses import replace
+    return replace(result, **changes)
+
+
+def simulate_pass_nonlinear(study: Study, setup: PassSetup, clamp_forces_n, positions=None,
+                            **kwargs) -> NonlinearPassResult:
+    """:func:`simulate_nonlinear` at several sampled positions (default: all of the
+    setup's); keyword arguments are passed on."""
+    idx = np.arange(setup.n_positions) if positions is None else np.atleast_1d(np.asarray(positions, int))
+    results = tuple(simulate_nonlinear(study, setup, int(p), clamp_forces_n, **kwargs) for p in idx)
+    return NonlinearPassResult(
+        positions=idx,
+        min_normal_force_n=np.stack([r.min_normal_force_n for r in results]),
+        slip_per_rev_m=np.stack([r.slip_per_rev_m for r in results]),
+        separation_events=np.stack([r.separation_events for r in results]),
+        drift_per_rev_m=np.stack([r.drift_per_rev_m for r in results]),
+        contact_drift_per_rev_m=np.stack([r.contact_drift_per_rev_m for r in results]),
+        stable_at=np.array([r.stable for r in results]),
+        results=results,
+    )

@@ -1,0 +1,127 @@
+"""Optimiser: the PSO update of eqs. (26)-(27), reproducibility, agreement with the
+deterministic grid, infeasibility, and the pass-by-pass schedule under make -j."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from clampopt.cli import main
+from clampopt.optimize import Settings, inertia_weight, optimize, pso_step
+from clampopt.stability import PassEvaluator
+
+from .conftest import POCKET, ROOT
+
+
+def test_pso_step_follows_eqs_26_27():
+    rng = np.random.default_rng(7)
+    x = np.array([[2000.0, 3000.0], [5000.0, 1500.0]])
+    v = np.array([[10.0, -20.0], [0.0, 5.0]])
+    pbest = np.array([[2500.0, 2800.0], [4000.0, 2000.0]])
+    gbest = np.array([3000.0, 2500.0])
+    w, c1, c2 = 0.7, 1.0, 1.0
+    x_new, v_new = pso_step(x, v, pbest, gbest, w, c1, c2, np.random.default_rng(7), 1000.0, 8000.0)
+    r1 = rng.random(x.shape)
+    r2 = rng.random(x.shape)
+    v_ref = w * v + c1 * r1 * (pbest - x) + c2 * r2 * (gbest - x)
+    assert v_new == pytest.approx(v_ref)
+    assert x_new == pytest.approx(x + v_ref)
+
+
+def test_pso_step_keeps_particles_in_bounds():
+    x = np.array([[7900.0, 1100.0]])
+    x_new, v_new = pso_step(x, np.array([[500.0, -500.0]]), x, x[0], 1.0, 0.0, 0.0, np.random.default_rng(0),
+                            1000.0, 8000.0)
+    assert x_new == pytest.approx(np.array([[8000.0, 1000.0]]))
+    assert v_new == pytest.approx(np.zeros((1, 2)))
+
+
+def test_inertia_weight_falls_linearly():
+    s = Settings(max_iterations=50)
+    assert inertia_weight(0, s) == pytest.approx(0.9)
+    assert inertia_weight(49, s) == pytest.approx(0.4)
+    assert inertia_weight(25, s) == pytest.approx(0.9 - 0.5 * 25 / 49)
+
+
+def test_same_seed_same_result(pocket):
+    ev = PassEvaluator(pocket, 1)
+    s = Settings.from_spec(pocket.spec.optimizer, particles=8, max_iterations=4, seed=3)
+    a, b = optimize(ev, s), optimize(ev, s)
+    assert a.clamp_forces_n == pytest.approx(b.clamp_forces_n, rel=0, abs=0)
+    assert a.history_gbest_norm_n == pytest.approx(b.history_gbest_norm_n, rel=0, abs=0)
+    c = optimize(ev, Settings.from_spec(pocket.spec.optimizer, particles=8, max_iterations=4, seed=4))
+    assert not np.array_equal(c.history_gbest_clamp_forces_n, a.history_gbest_clamp_forces_n)
+
+
+@pytest.mark.parametrize("k", [1, 480])
+def test_pso_agrees_with_grid_and_optimum_is_tight(pocket, k):
+    ev = PassEvaluator(pocket, k)
+    s = Settings.from_spec(pocket.spec.optimizer)
+    p = optimize(ev, s, "pso")
+    g = optimize(ev, s, "grid")
+    assert p.stable and g.stable
+    assert p.norm_n == pytest.approx(g.norm_n, rel=0.01)
+    # scaling the optimum down by 3 % loses stability (the optimum sits on its limit)
+    assert not ev(0.97 * g.clamp_forces_n).stable or np.all(0.97 * g.clamp_forces_n <= s.lower_bound_n)
+
+
+def test_infeasible_ceiling_exits_4_and_writes_file(tmp_path, capsys):
+    out = tmp_path / "opt.h5"
+    code = main(["optimize", str(POCKET), "--upper-bound-n", "1500", "--upper-bound-ceiling-n", "2000",
+                 "--particles", "6", "--max-iterations", "3", "-o", str(out), "--no-plots", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 4
+    assert "no stable clamp forces up to the bound ceiling 2000 N" in err and "least-violating candidate" in err
+    with h5py.File(out) as f:
+        assert not f["optimize/stable"][()]
+        assert f["optimize/upper_bound_n"][()] == pytest.approx(2000.0)
+
+
+def test_optimize_cli_writes_layout(tmp_path, capsys):
+    out = tmp_path / "opt.h5"
+    assert main(["optimize", str(POCKET), "--particles", "6", "--max-iterations", "3", "--upper-bound-n", "12000",
+                 "-o", str(out), "--quiet"]) in (0, 4)
+    with h5py.File(out) as f:
+        for name in ("clamp_forces_n", "norm_n", "stable", "method", "criterion", "evaluations", "upper_bound_n",
+                     "history/gbest_norm_n", "history/gbest_clamp_forces_n"):
+            assert f"optimize/{name}" in f, name
+        assert f["optimize/history/gbest_clamp_forces_n"].shape[1] == 2
+        assert "stability/restraint_load_factor" in f
+    assert out.with_suffix(".png").exists()
+
+
+def small_config(tmp_path: Path, stem: str) -> Path:
+    d = yaml.safe_load(POCKET.read_text())
+    d["tool_path"]["depth_per_level_mm"] = 75  # 2 levels x 2 stripes = 4 passes
+    d["tool_path"]["radial_step_mm"] = 100
+    d["optimizer"].update(particles=6, max_iterations=3)
+    p = tmp_path / f"{stem}.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_schedule_independent_of_make_jobs(tmp_path):
+    bin_dir = str(Path(sys.executable).parent)
+    schedules = []
+    for jobs, stem in ((1, "sched_j1"), (2, "sched_j2")):
+        cfg = small_config(tmp_path, stem)
+        out_dir = ROOT / "results" / stem
+        subprocess.run(["rm", "-rf", str(out_dir)], check=True)
+        try:
+            env = dict(os.environ, CI="1")
+            subprocess.run(["make", "-C", str(ROOT), f"-j{jobs}", "all-passes", f"CONFIG={cfg}", "N_PASSES=4",
+                            "CHUNK=2", "VENV_DEP=", f"BIN={bin_dir}"], check=True, env=env, capture_output=True)
+            with h5py.File(out_dir / "schedule.h5") as f:
+                schedules.append({k: f["schedule"][k][()] for k in f["schedule"]})
+        finally:
+            subprocess.run(["rm", "-rf", str(out_dir)], check=True)
+    a, b = schedules
+    assert a.keys() == b.keys()
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
+    assert a["clamp_forces_n"].shape == (4, 2)
