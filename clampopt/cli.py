@@ -222,6 +222,8 @@ def simulate(config: Path = ConfigArg,
              clamp_forces: Optional[str] = ForcesOpt,
              time_domain: bool = typer.Option(False, "--time-domain",
                                               help="also integrate the whole pass in time, with regeneration"),
+             nonlinear: bool = typer.Option(False, "--nonlinear",
+                                            help="also the nonlinear contact simulation at every sampled position"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
     """Milling forces and the steady vibration of the fixtured workpiece along a pass."""
     from . import simulate as sim
@@ -241,6 +243,11 @@ def simulate(config: Path = ConfigArg,
             fail(str(exc), EXIT_INFEASIBLE)
         resp = sim.steady_response(setup, dyn)
         td = sim.time_domain(study, setup, dyn) if time_domain else None
+        nl = None
+        if nonlinear:
+            from .nonlinear import simulate_pass_nonlinear
+
+            nl = simulate_pass_nonlinear(study, setup, forces)
         path = Path(output or results.default_path(study, k, "simulate"))
         with results.result_file(path, study, "simulate", k) as f:
             results.write_workpiece(f, setup.masses[0])
@@ -248,6 +255,8 @@ def simulate(config: Path = ConfigArg,
             results.write_simulate(f, setup, dyn, resp, study.cutting.tooth_frequency_hz, forces)
             if td is not None:
                 results.write_time_domain(f, td)
+            if nl is not None:
+                results.write_nonlinear(f["simulate"], nl, setup)
         peak_f = np.abs(setup.force_n).max(axis=0)
         worst = int(np.argmax(np.abs(resp.contact_displacement_m[..., 2]).max(axis=(1, 2))))
         typer.echo(f"pass {k}: {setup.n_positions} tool positions, tooth frequency "
@@ -267,6 +276,13 @@ def simulate(config: Path = ConfigArg,
             typer.echo(f"time domain: {len(td.time_s)} steps of {td.time_s[1] * 1e6:.1f} us over the pass; peak "
                        f"|d_z| {np.abs(td.contact_displacement_m[..., 2]).max() * 1e6:.2f} um "
                        f"({np.abs(td.contact_displacement_m[settled][..., 2]).max() * 1e6:.2f} um after 10 revolutions)")
+        if nl is not None:
+            print_nonlinear(study, nl, setup)
+            if not no_plots:
+                w = int(np.argmin(nl.min_normal_force_n.min(axis=1)))
+                plots.nonlinear(path.with_name("nonlinear.png"), fx.names, nl.results[w],
+                                title=f"{study.stem}: nonlinear contacts, pass {k}, tool at "
+                                      f"{setup.fronts_m[nl.positions[w]] * 1e3:.0f} mm")
         typer.echo(f"wrote {path}")
         runs.append((k, setup, resp, worst, path))
     if not no_plots:
@@ -285,6 +301,21 @@ def simulate(config: Path = ConfigArg,
                                             for r in runs],
                                  title=f"{study.stem}: dynamic motion at the contacts, passes "
                                        f"{', '.join(str(r[0]) for r in runs)} (worst position of each)")
+
+
+def print_nonlinear(study: Study, nl, setup) -> None:
+    """Verdict, slip, separation and drift of the nonlinear check."""
+    fx = study.fixture
+    rows = []
+    for i, name in enumerate(fx.names):
+        rows.append([name, f"{nl.min_normal_force_n[:, i].min():.1f}", f"{nl.slip_per_rev_m[:, i].max() * 1e6:.3f}",
+                     f"{int(nl.separation_events[:, i].sum())}"])
+    typer.echo(_table(["contact", "min P (N)", "max slip/rev (um)", "separations"], rows))
+    drift = np.linalg.norm(nl.drift_per_rev_m, axis=1)
+    w = int(np.argmax(drift))
+    typer.echo(f"nonlinear check at {len(nl.positions)} positions: {'STABLE' if nl.stable else 'UNSTABLE'} "
+               f"(holds at {int(nl.stable_at.sum())}); max drift {drift[w] * 1e6:.4g} um/rev at tool "
+               f"{setup.fronts_m[nl.positions[w]] * 1e3:.0f} mm")
 
 
 def _criterion(study: Study, criterion: Optional[str]) -> str:
@@ -381,6 +412,10 @@ def optimize(config: Path = ConfigArg,
              upper_bound_n: Optional[float] = typer.Option(None, "--upper-bound-n", min=0.0),
              upper_bound_ceiling_n: Optional[float] = typer.Option(None, "--upper-bound-ceiling-n", min=0.0),
              grid_tolerance_n: Optional[float] = typer.Option(None, "--grid-tolerance-n", min=0.0),
+             verify: bool = typer.Option(False, "--verify",
+                                         help="nonlinear contact check at the optimum's worst positions"),
+             refine: Optional[str] = typer.Option(None, "--refine",
+                                                  help="nonlinear: scale the optimum until the nonlinear check holds"),
              skip_existing: bool = typer.Option(False, "--skip-existing",
                                                 help="leave passes whose result file exists (resume a study)"),
              quiet: bool = typer.Option(False, "--quiet", help="no progress display"),
@@ -409,6 +444,8 @@ def optimize(config: Path = ConfigArg,
             grid_tolerance_n=grid_tolerance_n)
     except ValueError as exc:
         fail(f"optimizer bounds: {exc}")
+    if refine not in (None, "nonlinear"):
+        fail(f"--refine {refine!r}: the only refinement is 'nonlinear'")
     if meth == "grid" and study.fixture.n_clamps > 3:
         fail(f"--method grid handles up to three clamps; this fixture has {study.fixture.n_clamps}")
     show = (not quiet) and sys.stderr.isatty() and not os.environ.get("CI")
@@ -424,10 +461,22 @@ def optimize(config: Path = ConfigArg,
             continue
         ev = PassEvaluator(study, k, crit)
         res = run_optimize(ev, settings, meth, progress if show else None)
+        checked = refined = None
+        if verify or refine:
+            from .nonlinear import refine_nonlinear, simulate_pass_nonlinear, worst_positions
+
+            checked = simulate_pass_nonlinear(study, ev.setup, res.clamp_forces_n,
+                                              positions=worst_positions(res.margins))
+            if refine:
+                refined = refine_nonlinear(study, ev.setup, res.clamp_forces_n, settings.upper_bound_ceiling_n)
         with results.result_file(path, study, "optimize", k) as f:
             results.write_workpiece(f, ev.setup.masses[0])
             results.write_optimize(f, res, settings)
             results.write_stability(f, res.margins, ev.setup)
+            if checked is not None:
+                results.write_nonlinear(f["optimize"], checked, ev.setup, "verify")
+            if refined is not None:
+                results.write_refine(f["optimize"], refined, ev.setup)
         m = res.margins
         forces = ", ".join(f"{n} {v:.0f} N" for n, v in zip(study.fixture.clamp_names, res.clamp_forces_n))
         if len(passes) == 1:
@@ -437,6 +486,14 @@ def optimize(config: Path = ConfigArg,
                        f"restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
                        f"{np.nanmax(m.yield_utilization):.1f} (P_y {study.fixture.laws.yield_force_n.min():.0f} N)")
             typer.echo(f"{res.evaluations} evaluations, {res.wall_time_s:.2f} s; upper bound {res.upper_bound_n:.0f} N")
+            if checked is not None:
+                typer.echo("verify (nonlinear contacts at the optimum's worst positions):")
+                print_nonlinear(study, checked, ev.setup)
+            if refined is not None:
+                typer.echo(f"refine nonlinear: scale {refined.scale:.3f} -> "
+                           f"{', '.join(f'{n} {v:.0f} N' for n, v in zip(study.fixture.clamp_names, refined.clamp_forces_n))}"
+                           f" ({'holds at every sampled position' if refined.stable else 'NOT reached below the ceiling'};"
+                           f" {refined.simulations} nonlinear pass checks)")
             if not no_plots:
                 plots.convergence(path.with_suffix(".png"), res,
                                   title=f"{study.stem}: pass {k}, {meth}, {crit} criterion")

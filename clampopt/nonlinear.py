@@ -81,8 +81,9 @@ Model (the choices MODEL.md leaves open are marked *)
   the default step is ``dt <= dt_factor * 2/omega_max`` (``dt_factor = 0.1``) with
   ``omega_max`` the highest mode of the linearised system (Hertz stiffening by a factor 2
   in force raises it by 12 %), rounded down to a whole number of steps per force sample.
-  The loop is compiled with numba; one position of the example over 20 revolutions
-  takes ~0.1 s once compiled. ``check_convergence=True`` repeats the run at ``dt/2``.
+  The loop is compiled with numba (cached on disk): one position of the example over
+  20 revolutions (10 240 steps) takes ~0.03 s, a whole pass of 21 positions ~0.6 s.
+  ``check_convergence=True`` repeats the run at ``dt/2``.
 
 Outputs per run: :class:`NonlinearResult` (histories decimated to the setup's sampling).
 Drift: the workpiece's mean position over each revolution, its change per revolution
@@ -97,14 +98,14 @@ Limits: small rotations and displacements (contact points and moment arms stay w
 they are: gross slip is detected, not followed far; a drifting result is reliable as a
 verdict, its positions after millimetres of drift are not), a rigid workpiece, no
 regenerative chip (the kinematic force of a chatter-free cut, as in the steady route), a
-secant tangential spring rather than the full Mindlin-Deresiewicz load-history
+reference-state elastic tangential spring rather than the full Mindlin-Deresiewicz load-history
 dependence, no actuator stiffness or force-control bandwidth for the clamps.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
@@ -402,11 +403,16 @@ class NonlinearResult:
         return not self.separated and not self.drifting
 
     def summary(self) -> str:
+        reasons = []
+        if self.separated:
+            reasons.append("separation: " + ", ".join(n for n, s in zip(self.names, self.separated_contacts) if s))
+        if self.drifting:
+            reasons.append(f"drift {self.max_drift_per_rev_m:.3g} m/rev > {self.drift_tol_m:.3g}")
+        verdict = "holds" if self.stable else "FAILS (" + "; ".join(reasons) + ")"
         lines = [f"nonlinear check, position {self.position_index}, clamp forces "
                  f"{np.array2string(self.clamp_forces_n, precision=1)} N ({self.clamp_model} clamps), "
-                 f"{self.revolutions} rev, dt {self.dt_s:.3g} s: "
-                 f"{'holds' if self.stable else 'FAILS'}"
-                 f" (drift {self.max_drift_per_rev_m:.3g} m/rev, tol {self.drift_tol_m:.3g})"]
+                 f"{self.revolutions} rev, dt {self.dt_s:.3g} s: {verdict}; "
+                 f"drift {self.max_drift_per_rev_m:.3g} m/rev"]
         lines.append("contact  P_static (N)  min P (N)  max P (N)  slip/rev (um)  separations  separated")
         sep = self.separated_contacts
         for i, n in enumerate(self.names):
@@ -655,12 +661,7 @@ def simulate_nonlinear(study: Study, setup: PassSetup, position_index: int, clam
         "drift_change_m_per_rev": abs(fine.max_drift_per_rev_m - result.max_drift_per_rev_m),
         "stable_half_dt": fine.stable,
     }
-    return _with(result, convergence=conv)
-
-
-def _with(result: NonlinearResult, **changes) -> NonlinearResult:
-    from dataclasses import replace
-    return replace(result, **changes)
+    return replace(result, convergence=conv)
 
 
 def simulate_pass_nonlinear(study: Study, setup: PassSetup, clamp_forces_n, positions=None,
@@ -679,3 +680,64 @@ def simulate_pass_nonlinear(study: Study, setup: PassSetup, clamp_forces_n, posi
         stable_at=np.array([r.stable for r in results]),
         results=results,
     )
+
+
+# --------------------------------------------------------------------------- verify and refine
+
+
+def worst_positions(margins) -> np.ndarray:
+    """Sampled positions where the fast checks are closest to failing: each contact's worst
+    local check and the restraint's worst instant (unique, sorted)."""
+    idx = set(int(i) for i in np.atleast_1d(margins.worst_position_index))
+    idx.add(int(margins.restraint_position_index))
+    return np.array(sorted(idx))
+
+
+@dataclass(frozen=True)
+class RefineResult:
+    """The optimum scaled along its own direction until the nonlinear check holds."""
+
+    scale: float  # factor on the optimum (>= 1)
+    clamp_forces_n: np.ndarray
+    stable: bool  # the nonlinear check holds at every sampled position at ``scale``
+    simulations: int  # nonlinear pass checks run
+    check: NonlinearPassResult  # at the returned scale
+
+
+def refine_nonlinear(study: Study, setup: PassSetup, clamp_forces_n, ceiling_n: float, rel_tol: float = 0.01,
+                     **kwargs) -> RefineResult:
+    """Bisection on the scale ``s >= 1`` of ``s * F_c`` for the smallest scale at which the
+    nonlinear check holds at every sampled position (bracketed by doubling up to the clamp
+    force ceiling). Like every criterion here it need not be monotone in the scale; the
+    bisection returns a scale that holds, bracketed from below by one that does not."""
+    base = np.asarray(clamp_forces_n, float)
+    s_max = max(ceiling_n / base.max(), 1.0)
+    runs = 0
+
+    def check(s):
+        nonlocal runs
+        runs += 1
+        return simulate_pass_nonlinear(study, setup, s * base, **kwargs)
+
+    first = check(1.0)
+    if first.stable:
+        return RefineResult(1.0, base.copy(), True, runs, first)
+    lo, hi, hi_res = 1.0, None, None
+    s = 1.0
+    while s < s_max:
+        s = min(2.0 * s, s_max)
+        res = check(s)
+        if res.stable:
+            hi, hi_res = s, res
+            break
+        lo = s
+    if hi is None:
+        return RefineResult(s, s * base, False, runs, res)
+    while (hi - lo) > rel_tol * lo:
+        mid = 0.5 * (lo + hi)
+        res = check(mid)
+        if res.stable:
+            hi, hi_res = mid, res
+        else:
+            lo = mid
+    return RefineResult(hi, hi * base, True, runs, hi_res)

@@ -192,3 +192,29 @@ def schedule(path, pass_index, forces, names, stripes_per_level: int, stable=Non
     ax.legend(fontsize=8)
     ax.set_title(title or "Clamping schedule", fontsize=10)
     return _save(fig, path)
+
+
+def nonlinear(path, names, result, title: str = "") -> Path:
+    """Nonlinear check at one position: per-revolution min/max normal force of every contact
+    and the drift of the mean position over the revolutions."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+    rev = np.arange(1, result.min_normal_force_per_rev_n.shape[0] + 1)
+    for i, name in enumerate(names):
+        line = axes[0].plot(rev, result.min_normal_force_per_rev_n[:, i], "-", lw=1.2, label=name)[0]
+        axes[0].plot(rev, result.max_normal_force_per_rev_n[:, i], ":", lw=0.8, color=line.get_color())
+    axes[0].axhline(0, color="k", lw=0.8)
+    axes[0].set_yscale("symlog", linthresh=10.0)
+    axes[0].set_xlabel("revolution")
+    axes[0].set_ylabel("normal force, min (solid) / max (dotted) (N)")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[0].grid(True, alpha=0.3)
+    mean = result.mean_position
+    for j, lab in enumerate(("u_x", "u_y", "u_z")):
+        axes[1].plot(rev, (mean[:, j] - mean[0, j]) * 1e6, label=lab)
+    axes[1].set_xlabel("revolution")
+    axes[1].set_ylabel("mean position - first revolution (um)")
+    axes[1].legend(fontsize=8)
+    axes[1].grid(True, alpha=0.3)
+    fig.suptitle(title or "Nonlinear contact simulation", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -314,3 +314,34 @@ def read_pass_summary(path) -> dict:
             "limiting_contact": s["limiting_contact"][()].decode(),
             "limiting_check": s["limiting_check"][()].decode(),
         }
+
+
+def write_nonlinear(parent: h5py.Group, res, setup, name: str = "nonlinear") -> h5py.Group:
+    """Nonlinear contact check (MODEL.md 7, check 4) at sampled positions."""
+    g = parent.create_group(name)
+    put(g, "stable", bool(res.stable), "", "no separation after the transient and drift below tolerance everywhere")
+    put(g, "position_index", res.positions, "1", "sampled positions simulated")
+    put(g, "tool_position_m", setup.tool_position_m[res.positions], "m")
+    put(g, "stable_at", res.stable_at, "")
+    put(g, "min_normal_force_n", res.min_normal_force_n, "N", "(n_pos, n_c) after the entry transient")
+    put(g, "slip_per_rev_m", res.slip_per_rev_m, "m", "(n_pos, n_c) slip path per revolution after the transient")
+    put(g, "separation_events", res.separation_events, "1", "(n_pos, n_c) contact losses after the transient")
+    put(g, "drift_per_rev_m", res.drift_per_rev_m, "m", "(n_pos, 3) drift of the mean position per revolution")
+    put(g, "contact_drift_per_rev_m", res.contact_drift_per_rev_m, "m", "(n_pos, n_c)")
+    first = res.results[0]
+    put(g, "dt_s", first.dt_s, "s")
+    put(g, "revolutions", first.revolutions, "1")
+    g.attrs["clamp_model"] = first.clamp_model
+    g.attrs["tangential_model"] = first.tangential_model
+    g.attrs["damping_model"] = first.damping_model
+    return g
+
+
+def write_refine(parent: h5py.Group, ref, setup) -> None:
+    g = parent.create_group("refine")
+    put(g, "method", "nonlinear", "")
+    put(g, "scale", ref.scale, "1", "factor on the optimum at which the nonlinear check holds everywhere")
+    put(g, "clamp_forces_n", ref.clamp_forces_n, "N", "the refined clamp forces: the answer to cut with")
+    put(g, "stable", bool(ref.stable), "")
+    put(g, "simulations", ref.simulations, "1", "nonlinear pass checks run by the bisection")
+    write_nonlinear(g, ref.check, setup, "check")

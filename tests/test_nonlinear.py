@@ -2,6 +2,7 @@
 Coulomb sliding block, small-vibration limit against the linear steady state, step size."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -222,3 +223,30 @@ def test_rejects_bad_arguments(pocket, first):
         simulate_nonlinear(pocket, first, 7, PAPER, revolutions=3)
     with pytest.raises(ValueError, match="too large"):
         simulate_nonlinear(pocket, first, 0, PAPER, revolutions=3, steps_per_tooth_or_dt=2e-3)
+
+
+def test_cli_nonlinear_and_verify(tmp_path, capsys):
+    """simulate --nonlinear writes the verdict datasets; optimize --verify records them."""
+    import h5py
+
+    from clampopt.cli import main
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = root / "configs" / "pocket.yaml"
+    out = tmp_path / "sim.h5"
+    assert main(["simulate", str(cfg), "--clamp-forces", "6830,4330", "--nonlinear", "-o", str(out)]) == 0
+    with h5py.File(out) as f:
+        g = f["simulate/nonlinear"]
+        n_pos = f["simulate/tool_position_m"].shape[0]
+        assert g["min_normal_force_n"].shape == (n_pos, 8)
+        assert g["slip_per_rev_m"].shape == (n_pos, 8)
+        assert g["drift_per_rev_m"].shape == (n_pos, 3)
+        assert not g["stable"][()]  # the paper's forces separate L2 (MODEL.md 11)
+    assert (tmp_path / "nonlinear.png").exists()
+    out2 = tmp_path / "opt.h5"
+    code = main(["optimize", str(cfg), "--particles", "6", "--max-iterations", "2", "--upper-bound-n", "12000",
+                 "--verify", "-o", str(out2), "--no-plots", "--quiet"])
+    assert code in (0, 4)
+    with h5py.File(out2) as f:
+        assert "optimize/verify/stable" in f
+        assert f["optimize/verify/min_normal_force_n"].shape[1] == 8
