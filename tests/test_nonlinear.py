@@ -250,3 +250,16 @@ def test_cli_nonlinear_and_verify(tmp_path, capsys):
     with h5py.File(out2) as f:
         assert "optimize/verify/stable" in f
         assert f["optimize/verify/min_normal_force_n"].shape[1] == 8
+
+
+def test_refine_scales_the_optimum_until_the_nonlinear_check_holds(pocket):
+    """The bisection returns a scale that holds, bracketed within 1 % by one that does not."""
+    from clampopt.nonlinear import refine_nonlinear
+
+    setup = pass_setup(pocket, 1, spacing_m=0.1)  # three positions keep the test short
+    base = np.array([2008.0, 9595.0])  # the default-criterion optimum of pass 1
+    ref = refine_nonlinear(pocket, setup, base, 64000.0)
+    assert ref.stable and ref.scale > 1.0
+    assert ref.clamp_forces_n == pytest.approx(ref.scale * base)
+    below = simulate_pass_nonlinear(pocket, setup, ref.scale / 1.011 * base)
+    assert not below.stable
