@@ -327,9 +327,9 @@ def _barrier_solve(x0, t0, t_final, warm_ratio, t_factor, a, b, kappa, cn, c0, c
     while True:
         final = t >= t_final
         # centring tolerance on the Newton decrement: off the central path by lam2 the energy
-        # error is below (theta + lam2) / t; at t ~ 1e12 the decrement's round-off floor is
-        # ~1e-4, so a tighter tolerance would only spin
-        tol = 1e-3
+        # error is below (theta + lam2) / t. The decrement's round-off floor grows with the
+        # size of t Pi_c (~1e-4 at t ~ 1e12), so the tolerance follows it
+        tol = max(1e-3, 1e-13 * abs(_centring_value(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap)))
         converged = False
         for _ in range(100):
             _centring_derivatives(x, t, kappa, cn, c0, c1x, c1y, mu2, cone, cap, grad, kkt)
@@ -436,6 +436,14 @@ def solve_static(
         x, t, t_final, warm_ratio, T_FACTOR, a, b, laws.hertz_kappa, laws.normal_linear_compliance_m_per_n,
         laws.mindlin_c0, np.ascontiguousarray(c1[:, 0]), np.ascontiguousarray(c1[:, 1]),
         laws.friction_coefficient**2, cone, cap, max_newton)
+    if status != 0:  # a second start: the phase-I point, with more Newton steps
+        x1 = _phase_one(problem, fc, barrier)
+        t1 = theta / max(energy(laws, x1), 1e-30)
+        x, steps2, t, central, status = _barrier_solve(
+            x1, t1, t_final, warm_ratio, T_FACTOR, a, b, laws.hertz_kappa, laws.normal_linear_compliance_m_per_n,
+            laws.mindlin_c0, np.ascontiguousarray(c1[:, 0]), np.ascontiguousarray(c1[:, 1]),
+            laws.friction_coefficient**2, cone, cap, 4 * max_newton)
+        steps += steps2
     if status != 0:
         raise RuntimeError("static solve did not converge (Newton step limit); please report this case")
     return _solution(problem, fc, x, steps, theta / t, central)
