@@ -58,6 +58,11 @@ __all__ = [
     "critical_depth",
     "stability_lobes",
     "zero_order_min_depth",
+    "ChatterResult",
+    "cutting_point_system",
+    "milling_cut",
+    "pass_chatter",
+    "pass_lobes",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -256,7 +261,7 @@ def _expm(a):
     x6 = x4 @ x2
     u = x @ (x6 @ (b[13] * x6 + b[11] * x4 + b[9] * x2) + b[7] * x6 + b[5] * x4 + b[3] * x2 + b[1] * ident)
     v = x6 @ (b[12] * x6 + b[10] * x4 + b[8] * x2) + b[6] * x6 + b[4] * x4 + b[2] * x2 + b[0] * ident
-    r = np.linalg.solve(v - u, v + u)
+    r = np.ascontiguousarray(np.linalg.solve(v - u, v + u))
     for _ in range(sq):
         r = r @ r
     return r
@@ -373,6 +378,10 @@ def _radius(setup: _SpeedSetup, depth_m: float):
     return float(abs(ev[k])), complex(ev[k])
 
 
+_SECANT_SAFETY = 0.5
+_MIN_STEP = 0.02
+
+
 def _kind(mu: complex) -> str:
     """'hopf' (complex critical multiplier), 'flip' (real negative) or 'fold' (real positive)."""
     if abs(mu.imag) > 1e-9 * abs(mu):
@@ -394,30 +403,45 @@ def monodromy_spectral_radius(system: ModalSystem, spindle_speed_rpm: float, axi
     return (rho, mu) if return_eigenvalue else rho
 
 
-def _critical_depth(setup: _SpeedSetup, depth_max_m, rtol, depth_start_m, growth):
+def _critical_depth(setup: _SpeedSetup, depth_max_m, rtol, depth_start_m, growth, depth_cold_m=None):
+    """Lowest depth with spectral radius >= 1 (bracket walk up from ``depth_start_m``, then
+    bisection); ``(inf, 'none')`` when stable up to ``depth_max_m``.
+
+    The walk is guided by the secant of ``rho(a)`` through the last two stable points: the
+    next depth is the predicted crossing of ``rho = 1`` (times ``_SECANT_SAFETY``), at least
+    ``_MIN_STEP`` and at most ``growth`` times the current depth, so the steps shrink where
+    ``rho`` approaches 1 (e.g. below a narrow flip island). A start that is already unstable
+    (warm start from a neighbouring speed) is kept as a cap and the walk restarts at
+    ``depth_cold_m``."""
     rho0, _ = _radius(setup, 0.0)
-    if rho0 >= 1.0:
+    if rho0 >= 1.0 - 1e-9:
         raise ValueError(f"the structure alone is not asymptotically stable (rho = {rho0:.6g} at depth 0)")
     a = min(depth_start_m, depth_max_m)
     rho, mu = _radius(setup, a)
-    if rho < 1.0:  # walk up to the first unstable depth
-        lo = a
+    cap = None
+    if rho >= 1.0 and depth_cold_m is not None and depth_cold_m < a:
+        cap, cap_mu = a, mu
+        a = depth_cold_m
+        rho, mu = _radius(setup, a)
+    if rho >= 1.0:
+        lo, hi = 0.0, a
+    else:
+        a_prev, r_prev, lo, r_lo = 0.0, rho0, a, rho
         while True:
             if lo >= depth_max_m:
                 return np.inf, "none"
-            hi = min(lo * growth, depth_max_m)
+            slope = (r_lo - r_prev) / (lo - a_prev)
+            step = lo * (growth - 1.0)
+            if slope > 0:
+                step = min(step, max(_SECANT_SAFETY * (1.0 - r_lo) / slope, lo * _MIN_STEP))
+            hi = min(lo + step, depth_max_m)
+            if cap is not None and hi >= cap:
+                hi, rho, mu = cap, 1.0, cap_mu
+                break
             rho, mu = _radius(setup, hi)
             if rho >= 1.0:
                 break
-            lo = hi
-    else:  # walk down to a stable depth
-        hi = a
-        while True:
-            lo = hi / growth
-            r_lo, mu_lo = _radius(setup, lo)
-            if r_lo < 1.0:
-                break
-            hi, mu = lo, mu_lo
+            a_prev, r_prev, lo, r_lo = lo, r_lo, hi, rho
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
         r_mid, mu_mid = _radius(setup, mid)
@@ -431,32 +455,36 @@ def _critical_depth(setup: _SpeedSetup, depth_max_m, rtol, depth_start_m, growth
 def critical_depth(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int = 40,
                    depth_max_m: float = 0.05, rtol: float = 1e-4, depth_start_m: float | None = None,
                    growth: float = 1.5, return_kind: bool = False):
-    """Critical axial depth (m) at one speed: the depth where the spectral radius crosses 1.
+    """Critical axial depth (m) at one speed: the lowest depth where the spectral radius of
+    the monodromy matrix reaches 1.
 
-    Depth 0 must be stable (damped structure). From ``depth_start_m`` (default
-    ``depth_max_m / 1000``) the depth is multiplied by ``growth`` until unstable (or divided
-    until stable when the start is unstable), then the bracket is bisected to a relative
-    width ``rtol``. Returns ``inf`` (kind 'none') when stable up to ``depth_max_m``. The
-    stable set is assumed to be ``[0, a_crit)`` on the scale of ``growth``: unstable bands
-    narrower than that factor (flip islands at low immersion) can be stepped over.
-    With ``return_kind`` also returns 'hopf' / 'flip' / 'fold' (the critical multiplier just
-    above the boundary). The exponentials depend on the depth (``A_i`` contains
-    ``a_p H_i``); the depth-independent parts are computed once per speed."""
+    Depth 0 must be stable (damped structure, else ValueError). From ``depth_start_m``
+    (default ``depth_max_m / 1000``) the depth is increased, by the secant prediction of
+    ``rho = 1`` (half of it) and at most by the factor ``growth``, until unstable; the last
+    stable/first unstable bracket is then bisected to a relative width ``rtol``. Returns
+    ``inf`` (kind 'none') when stable up to ``depth_max_m``. The stable set is assumed to
+    start as ``[0, a_crit)``: an unstable band (flip island at low immersion) that the walk
+    steps over is missed, which the secant steps make unlikely but do not exclude.
+    With ``return_kind`` also returns 'hopf' / 'flip' / 'fold' from the critical multiplier
+    just above the boundary. The exponentials depend on the depth (``A_i`` contains
+    ``a_p H_i``); everything else is computed once per speed."""
     setup = _speed_setup(system, spindle_speed_rpm, cut, intervals_per_period)
-    start = depth_max_m / 1000.0 if depth_start_m is None else depth_start_m
-    a, kind = _critical_depth(setup, depth_max_m, rtol, start, growth)
+    cold = depth_max_m / 1000.0
+    start = cold if depth_start_m is None else depth_start_m
+    a, kind = _critical_depth(setup, depth_max_m, rtol, start, growth, cold)
     return (a, kind) if return_kind else a
 
 
 def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: int = 40,
                     depth_max_m: float = 0.05, rtol: float = 1e-3, growth: float = 1.5,
-                    warm_start: bool = True):
+                    warm_start: bool = False):
     """Stability lobes: ``(critical depth (m) per speed, kind per speed)`` with kind in
     'hopf', 'flip', 'fold', 'none' (stable up to ``depth_max_m``, depth ``inf``).
 
-    With ``warm_start`` each speed starts its bracket at the previous speed's critical depth
-    divided by ``growth^2`` (fewer evaluations; see :func:`critical_depth` for what a bracket
-    search can miss); otherwise every speed starts at ``depth_max_m / 1000``."""
+    Every speed is an independent :func:`critical_depth` search from ``depth_max_m / 1000``.
+    ``warm_start`` starts each walk at the previous speed's critical depth divided by
+    ``growth^2`` instead (about half the evaluations, but a flip island below that start is
+    missed: at low immersion a few speeds in a hundred then report the upper boundary)."""
     speeds = np.atleast_1d(np.asarray(speeds_rpm, float))
     depth = np.empty(speeds.shape)
     kinds = np.empty(speeds.shape, dtype="<U4")
@@ -464,7 +492,7 @@ def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: 
     start = cold
     for i, n in enumerate(speeds):
         setup = _speed_setup(system, n, cut, intervals_per_period)
-        depth[i], kinds[i] = _critical_depth(setup, depth_max_m, rtol, start, growth)
+        depth[i], kinds[i] = _critical_depth(setup, depth_max_m, rtol, start, growth, cold)
         if warm_start and np.isfinite(depth[i]):
             start = depth[i] / growth ** 2
         else:
@@ -494,3 +522,92 @@ def zero_order_min_depth(stiffness_n_per_m: float, zeta: float, k_t_pa: float, k
     if h_bar < 0:
         return 2 * stiffness_n_per_m * zeta * (1 - zeta) / -h_bar
     return float("inf")
+
+
+# ---------------------------------------------------------------------------------------
+# The fixtured workpiece and the spindle–tool at a sampled position of a pass
+# ---------------------------------------------------------------------------------------
+
+
+def cutting_point_system(study, setup, dyn, position_index: int) -> ModalSystem:
+    """Relative cutter–workpiece dynamics in the pass plane at a sampled tool position: the
+    spindle–tool oscillators (workpiece axes, rotated into the pass frame) plus the rigid
+    fixture modes at that position (contact springs at that moment's preloads, Rayleigh
+    damping), each mode's cutting-point displacement taken from its mass-normalised shape."""
+    from .cutting import pass_frame
+    from .simulate import point_map
+
+    frame = pass_frame(study.spec.tool_path.pass_direction, study.spec.tool_path.stripe_direction,
+                       study.cutting.down_milling).rotation
+    p = position_index
+    w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[p], setup.mass_matrix[p])
+    omega = np.sqrt(np.maximum(w2, 0.0))
+    zeta = study.damping.ratio(np.where(omega > 0, omega, 1.0))
+    arm = setup.tool_position_m[p] - setup.masses[p].center_of_mass_m
+    at_cut = (frame @ point_map(arm) @ phi)[:2]  # (2, 6) pass-frame displacement per mode
+    axes = {"x": 0, "y": 1, "z": 2}
+    m, c, k, rows = [], [], [], []
+    for ax in study.spindle:
+        direction = frame[:2, axes[ax.axis]]
+        if np.linalg.norm(direction) < 1e-12:
+            continue  # an axial tool mode does not see the pass-plane force
+        m.append(ax.mass_kg)
+        c.append(ax.damping_n_s_per_m)
+        k.append(ax.stiffness_n_per_m)
+        rows.append(direction)
+    keep = omega > 0
+    m.extend(np.ones(int(keep.sum())))
+    c.extend(2 * zeta[keep] * omega[keep])
+    k.extend(omega[keep] ** 2)
+    rows.extend(-at_cut[:, keep].T)
+    return ModalSystem(np.diag(m), np.diag(c), np.diag(k), np.array(rows))
+
+
+def milling_cut(study, axial_depth_m=None) -> MillingCut:
+    """The linear (regenerative) cutting model of the config: K_t, K_n = K_tc, K_rc."""
+    cut = study.cutting
+    return MillingCut.from_immersion(cut.k_tc_pa, cut.k_rc_pa, cut.flutes, cut.radial_depth_m / cut.diameter_m,
+                                     cut.down_milling)
+
+
+@dataclass(frozen=True)
+class ChatterResult:
+    """Chatter verdict of a pass at its operating point."""
+
+    position_index: np.ndarray  # sampled positions checked
+    spectral_radius: np.ndarray  # per position
+    kind: tuple  # critical multiplier per position: 'hopf', 'flip', 'fold'
+    intervals_per_period: int
+
+    @property
+    def max_spectral_radius(self) -> float:
+        return float(np.max(self.spectral_radius))
+
+    @property
+    def stable(self) -> bool:
+        return self.max_spectral_radius < 1.0
+
+
+def pass_chatter(study, setup, dyn, positions=None, intervals_per_period: int | None = None) -> ChatterResult:
+    """Spectral radius of the monodromy matrix at the operating point (spindle speed, axial
+    depth of the pass) at the start, middle and end of the pass (default)."""
+    m = intervals_per_period or study.spec.analysis.chatter_intervals
+    n = setup.n_positions
+    idx = np.array(sorted({0, n // 2, n - 1})) if positions is None else np.atleast_1d(np.asarray(positions, int))
+    cut = milling_cut(study)
+    rho, kinds = [], []
+    for p in idx:
+        system = cutting_point_system(study, setup, dyn, int(p))
+        r, mu = monodromy_spectral_radius(system, study.cutting.spindle_speed_rpm, setup.axial_depth_m, cut, m,
+                                          return_eigenvalue=True)
+        rho.append(r)
+        kinds.append(_kind(complex(mu)))
+    return ChatterResult(idx, np.array(rho), tuple(kinds), m)
+
+
+def pass_lobes(study, setup, dyn, speeds_rpm, position_index: int = 0, intervals_per_period: int | None = None,
+               depth_max_m: float = 0.05):
+    """Stability lobes of the cutter and the fixtured workpiece at one sampled position."""
+    m = intervals_per_period or study.spec.analysis.chatter_intervals
+    system = cutting_point_system(study, setup, dyn, position_index)
+    return stability_lobes(system, speeds_rpm, milling_cut(study), m, depth_max_m=depth_max_m)

@@ -222,6 +222,7 @@ def simulate(config: Path = ConfigArg,
              clamp_forces: Optional[str] = ForcesOpt,
              time_domain: bool = typer.Option(False, "--time-domain",
                                               help="also integrate the whole pass in time, with regeneration"),
+             lobes: bool = typer.Option(False, "--lobes", help="stability lobes (first, last and this pass)"),
              nonlinear: bool = typer.Option(False, "--nonlinear",
                                             help="also the nonlinear contact simulation at every sampled position"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
@@ -243,6 +244,18 @@ def simulate(config: Path = ConfigArg,
             fail(str(exc), EXIT_INFEASIBLE)
         resp = sim.steady_response(setup, dyn)
         td = sim.time_domain(study, setup, dyn) if time_domain else None
+        from .chatter import pass_chatter, pass_lobes
+
+        chat = pass_chatter(study, setup, dyn)
+        lobe_curves = {}
+        if lobes:
+            an = study.spec.analysis
+            speeds = np.linspace(an.lobes_min_rpm, an.lobes_max_rpm, an.lobes_speeds)
+            lobe_curves["pass"] = pass_lobes(study, setup, dyn, speeds)
+            for label, other in (("first", 1), ("last", study.workpiece.tool_path.n_passes)):
+                if other != k:
+                    o_setup = sim.pass_setup(study, other)
+                    lobe_curves[label] = pass_lobes(study, o_setup, sim.pass_dynamics(study, o_setup, forces), speeds)
         nl = None
         if nonlinear:
             from .nonlinear import simulate_pass_nonlinear
@@ -257,6 +270,9 @@ def simulate(config: Path = ConfigArg,
                 results.write_time_domain(f, td)
             if nl is not None:
                 results.write_nonlinear(f["simulate"], nl, setup)
+            results.write_chatter(f["simulate"], chat, setup)
+            if lobes:
+                results.write_lobes(f["simulate"], speeds, lobe_curves)
         peak_f = np.abs(setup.force_n).max(axis=0)
         worst = int(np.argmax(np.abs(resp.contact_displacement_m[..., 2]).max(axis=(1, 2))))
         typer.echo(f"pass {k}: {setup.n_positions} tool positions, tooth frequency "
@@ -276,6 +292,25 @@ def simulate(config: Path = ConfigArg,
             typer.echo(f"time domain: {len(td.time_s)} steps of {td.time_s[1] * 1e6:.1f} us over the pass; peak "
                        f"|d_z| {np.abs(td.contact_displacement_m[..., 2]).max() * 1e6:.2f} um "
                        f"({np.abs(td.contact_displacement_m[settled][..., 2]).max() * 1e6:.2f} um after 10 revolutions)")
+        typer.echo(f"chatter (semi-discretisation, {chat.intervals_per_period} intervals per tooth period): spectral "
+                   f"radius {chat.max_spectral_radius:.4f} at {study.cutting.spindle_speed_rpm:g} rpm, "
+                   f"a_p {setup.axial_depth_m * 1e3:g} mm: {'chatter-free' if chat.stable else 'CHATTERS'} "
+                   f"({', '.join(chat.kind)})")
+        if lobes:
+            d = lobe_curves["pass"][0]
+            i_op = int(np.argmin(np.abs(speeds - study.cutting.spindle_speed_rpm)))
+            typer.echo(f"lobes over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
+                       f"{np.nanmin(np.where(np.isfinite(d), d, np.nan)) * 1e3:.2f} mm; at the operating speed "
+                       f"{d[i_op] * 1e3:.2f} mm (a_p {setup.axial_depth_m * 1e3:g} mm)")
+            if not no_plots:
+                from .modal import rigid_modal
+
+                fm = rigid_modal(study, k, forces).modes.frequencies_hz
+                mode_speeds = [60 * f / study.cutting.flutes / h for f in fm for h in (1, 2)]
+                labels = {"pass": f"pass {k}", "first": "first pass", "last": "last pass"}
+                plots.lobes(path.with_name("lobes.png"), speeds, {labels[key]: v for key, v in lobe_curves.items()},
+                            study.cutting.spindle_speed_rpm, setup.axial_depth_m, mode_speeds,
+                            title=f"{study.stem}: stability lobes, clamps {', '.join(f'{v:.0f}' for v in forces)} N")
         if nl is not None:
             print_nonlinear(study, nl, setup)
             if not no_plots:
@@ -343,6 +378,9 @@ def print_margins(study: Study, margins, setup) -> None:
     if np.any(margins.static_lifted):
         typer.echo("static lift-off under clamping alone at: " +
                    ", ".join(n for n, b in zip(fx.names, margins.static_lifted) if b))
+    if margins.chatter_stable is not None:
+        typer.echo(f"chatter: spectral radius {margins.chatter_spectral_radius:.4f} "
+                   f"({'chatter-free' if margins.chatter_stable else 'CHATTERS: the forced-vibration analysis does not hold'})")
     decides = "lift-off and restraint" if margins.criterion == "default" else "lift-off and local slip"
     verdict = "STABLE" if margins.stable else "UNSTABLE"
     typer.echo(f"verdict ({margins.criterion} criterion: {decides}): {verdict}; limiting: {margins.limiting_check} "
@@ -482,6 +520,9 @@ def optimize(config: Path = ConfigArg,
         if len(passes) == 1:
             typer.echo(f"pass {k}: {meth} ({crit} criterion): {forces}, |F| {res.norm_n:.1f} N, "
                        f"{'stable' if res.stable else 'NOT stable'}")
+            if m.chatter_stable is not None:
+                typer.echo(f"chatter at the optimum: spectral radius {m.chatter_spectral_radius:.4f} "
+                           f"({'chatter-free' if m.chatter_stable else 'CHATTERS'})")
             typer.echo(f"limiting: {m.limiting_check} at {m.limiting_contact} (utilisation {m.utilization:.3f}); "
                        f"restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
                        f"{np.nanmax(m.yield_utilization):.1f} (P_y {study.fixture.laws.yield_force_n.min():.0f} N)")

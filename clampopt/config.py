@@ -202,6 +202,10 @@ class AnalysisSpec(Strict):
     modes: int = Field(default=6, ge=1)
     revolutions: int = Field(default=20, ge=1)
     friction_facets: int = Field(default=8, ge=4, le=16)  # inscribed friction-cone polygon (restraint check)
+    chatter_intervals: int = Field(default=40, ge=10)  # semi-discretisation intervals per tooth period
+    lobes_min_rpm: float = Field(default=500.0, gt=0)
+    lobes_max_rpm: float = Field(default=8000.0, gt=0)
+    lobes_speeds: int = Field(default=200, ge=2)
     flexible: FlexibleSpec = FlexibleSpec()
 
 

@@ -218,3 +218,27 @@ def nonlinear(path, names, result, title: str = "") -> Path:
     fig.suptitle(title or "Nonlinear contact simulation", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def lobes(path, speeds_rpm, curves, operating_rpm: float, operating_depth_m: float, mode_speeds_rpm=(),
+          title: str = "") -> Path:
+    """Stability lobes (critical axial depth against spindle speed) with the operating point
+    and the spindle speeds whose tooth-passing frequency equals a fixture mode."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for label, (depth, kind) in curves.items():
+        d = np.where(np.isfinite(depth), depth, np.nan) * 1e3
+        line = ax.plot(speeds_rpm, d, lw=1.3, label=label)[0]
+        flip = np.array([k == "flip" for k in kind])
+        if np.any(flip):
+            ax.plot(np.asarray(speeds_rpm)[flip], d[flip], ".", ms=3, color=line.get_color())
+    ax.plot([operating_rpm], [operating_depth_m * 1e3], "r*", ms=12, label="operating point")
+    for n in mode_speeds_rpm:
+        if speeds_rpm[0] <= n <= speeds_rpm[-1]:
+            ax.axvline(n, color="0.6", lw=0.7, ls="--")
+    ax.set_xlabel("spindle speed (rpm)  (dashed: tooth frequency = a fixture mode; dots: flip boundary)")
+    ax.set_ylabel("critical axial depth (mm)")
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Stability lobes", fontsize=10)
+    return _save(fig, path)

@@ -256,6 +256,10 @@ def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h
     put(g, "tool_position_m", setup.tool_position_m, "m")
     put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
     put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
+    if margins.chatter_stable is not None:
+        put(g, "chatter_spectral_radius", margins.chatter_spectral_radius, "1",
+            "monodromy spectral radius at the operating point (< 1: chatter-free)")
+        put(g, "chatter_stable", bool(margins.chatter_stable), "")
     return g
 
 
@@ -345,3 +349,23 @@ def write_refine(parent: h5py.Group, ref, setup) -> None:
     put(g, "stable", bool(ref.stable), "")
     put(g, "simulations", ref.simulations, "1", "nonlinear pass checks run by the bisection")
     write_nonlinear(g, ref.check, setup, "check")
+
+
+def write_chatter(parent: h5py.Group, ch, setup) -> None:
+    g = parent.create_group("chatter")
+    put(g, "spectral_radius", ch.max_spectral_radius, "1", "max over the checked positions (< 1: chatter-free)")
+    put(g, "stable", bool(ch.stable), "")
+    put(g, "position_index", ch.position_index, "1")
+    put(g, "tool_position_m", setup.tool_position_m[ch.position_index], "m")
+    put(g, "spectral_radius_at", ch.spectral_radius, "1")
+    put(g, "kind", list(ch.kind), "", "critical multiplier: hopf (complex), flip (real < 0), fold (real > 0)")
+    put(g, "intervals_per_period", ch.intervals_per_period, "1")
+
+
+def write_lobes(parent: h5py.Group, speeds_rpm, lobes: dict) -> None:
+    g = parent.create_group("lobes")
+    put(g, "spindle_speed_rpm", speeds_rpm, "rpm")
+    for label, (depth, kind) in lobes.items():
+        suffix = "" if label == "pass" else f"_{label}"
+        put(g, f"critical_depth_m{suffix}", depth, "m", f"critical axial depth ({label}); inf: stable to 50 mm")
+        put(g, f"kind{suffix}", list(kind), "", "hopf or flip (period doubling) boundary")

@@ -246,6 +246,8 @@ class Margins:
     violation: float  # sum of positive excess utilisations of the deciding checks
     utilization: float  # largest deciding utilisation (1 = on the limit)
     names: tuple = field(default=(), repr=False)
+    chatter_spectral_radius: float = float("nan")  # max over the checked positions; nan: not checked
+    chatter_stable: bool | None = None  # None: not checked (the optimiser's inner loop)
 
 
 def _restraint_instants(setup: PassSetup, acc, instants):
@@ -383,6 +385,15 @@ class PassEvaluator:
             violation += 1e6
             i = int(np.argmax(static_lifted))
             check, contact, utilization = "static lift-off", names[i], np.inf
+        chatter_rho, chatter_ok = float("nan"), None
+        if all_checks and not self.quasi_static:
+            from .chatter import pass_chatter
+
+            ch = pass_chatter(study, s, dyn)
+            chatter_rho, chatter_ok = ch.max_spectral_radius, ch.stable
+            if not chatter_ok:  # the forced-vibration analysis does not hold: its own reason
+                violation += 1e3 + (chatter_rho - 1.0)
+                check, contact, utilization = "chatter", "cutter-workpiece", max(utilization, chatter_rho)
         stable = violation == 0.0 and utilization <= 1.0 and np.all(liftoff_m <= 0)
         return Margins(
             clamp_forces_n=fc, criterion=self.criterion, liftoff_m=liftoff_m, liftoff_ratio=liftoff_ratio,
@@ -390,7 +401,7 @@ class PassEvaluator:
             restraint_load_factor=lam_min, restraint_position_index=r_idx, restraint_along_pass=lam_pos,
             static_lifted=static_lifted, yield_utilization=yield_u, min_normal_force_n=min_p, stable=bool(stable),
             limiting_check=check, limiting_contact=contact, violation=violation, utilization=utilization,
-            names=names)
+            names=names, chatter_spectral_radius=chatter_rho, chatter_stable=chatter_ok)
 
     def batch(self, clamp_forces_n, all_checks: bool = False) -> list[Margins]:
         """Evaluate several candidates (rows); infeasible statics give an unstable margin."""
