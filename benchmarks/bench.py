@@ -108,6 +108,33 @@ def bench_stability_and_optimize(study) -> None:
                   f"|F| {res.norm_n:.1f} N")
 
 
+def bench_chatter_and_nonlinear(study) -> None:
+    from clampopt.chatter import pass_chatter, pass_lobes
+    from clampopt.nonlinear import simulate_nonlinear
+    from clampopt.simulate import pass_dynamics, pass_setup
+
+    setup = pass_setup(study, 1)
+    dyn = pass_dynamics(study, setup, [6830, 4330])
+    pass_chatter(study, setup, dyn)  # JIT warm-up
+    t0 = time.perf_counter()
+    ch = pass_chatter(study, setup, dyn)
+    t_ch = time.perf_counter() - t0
+    speeds = np.linspace(500, 8000, 200)
+    t0 = time.perf_counter()
+    pass_lobes(study, setup, dyn, speeds)
+    t_lobes = time.perf_counter() - t0
+    print("chatter (zeroth-order semi-discretisation, 40 intervals per tooth period, 8 DOF):")
+    print(f"  spectral radius at the operating point    {t_ch * 1e3 / len(ch.position_index):9.1f} ms a position "
+          f"(rho {ch.max_spectral_radius:.3f})")
+    print(f"  lobe diagram, 200 speeds                  {t_lobes:9.2f} s")
+    simulate_nonlinear(study, setup, 0, [6830, 4330], revolutions=2)  # JIT warm-up
+    t0 = time.perf_counter()
+    res = simulate_nonlinear(study, setup, 0, [6830, 4330])
+    t_nl = time.perf_counter() - t0
+    print(f"nonlinear contact simulation, one position, {res.revolutions} revolutions "
+          f"({res.revolutions * res.steps_per_revolution} steps of {res.dt_s * 1e6:.1f} us): {t_nl:7.3f} s")
+
+
 def bench_study() -> None:
     """The whole study with make -j2, into a scratch results folder."""
     import shutil
@@ -133,6 +160,7 @@ def main() -> None:
     bench_modal(study)
     bench_simulate(study)
     bench_stability_and_optimize(study)
+    bench_chatter_and_nonlinear(study)
     print("(the 480-pass study: `make bench-study`, about 20 minutes)")
 
 

@@ -223,6 +223,8 @@ def simulate(config: Path = ConfigArg,
              time_domain: bool = typer.Option(False, "--time-domain",
                                               help="also integrate the whole pass in time, with regeneration"),
              lobes: bool = typer.Option(False, "--lobes", help="stability lobes (first, last and this pass)"),
+             model: Optional[str] = typer.Option(None, "--model",
+                                                 help="rigid or flexible workpiece (default: config)"),
              nonlinear: bool = typer.Option(False, "--nonlinear",
                                             help="also the nonlinear contact simulation at every sampled position"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
@@ -235,6 +237,9 @@ def simulate(config: Path = ConfigArg,
     if output is not None and len(passes) > 1:
         fail("-o/--output takes one pass; with several --pass the files go to their default paths")
     fx = study.fixture
+    model = model or study.spec.workpiece.model
+    if model not in ("rigid", "flexible"):
+        fail(f"--model {model!r}: use rigid or flexible")
     runs = []
     for k in passes:
         setup = sim.pass_setup(study, k)
@@ -242,16 +247,30 @@ def simulate(config: Path = ConfigArg,
             dyn = sim.pass_dynamics(study, setup, forces)
         except StaticInfeasibleError as exc:
             fail(str(exc), EXIT_INFEASIBLE)
-        resp = sim.steady_response(setup, dyn)
-        td = sim.time_domain(study, setup, dyn) if time_domain else None
+        fmodel = None
+        if model == "flexible":
+            from types import SimpleNamespace
+
+            from .flexible_response import flexible_pass_model, flexible_steady_response
+
+            fmodel = flexible_pass_model(study, setup, forces)
+            resp = flexible_steady_response(setup, fmodel)
+            rigid_dyn = dyn
+            dyn = SimpleNamespace(static=fmodel.static, contact_stiffness_n_per_m=fmodel.contact_stiffness_n_per_m)
+            typer.echo(f"flexible workpiece: {fmodel.work.n_dof} DOF, {len(fmodel.omega_rad_per_s)} modes "
+                       f"({fmodel.modes.frequencies_hz[0]:.1f}-{fmodel.modes.frequencies_hz[-1]:.1f} Hz)")
+        else:
+            resp = sim.steady_response(setup, dyn)
+            rigid_dyn = dyn
+        td = sim.time_domain(study, setup, rigid_dyn, flexible=fmodel) if time_domain else None
         from .chatter import pass_chatter, pass_lobes
 
-        chat = pass_chatter(study, setup, dyn)
+        chat = pass_chatter(study, setup, rigid_dyn)
         lobe_curves = {}
         if lobes:
             an = study.spec.analysis
             speeds = np.linspace(an.lobes_min_rpm, an.lobes_max_rpm, an.lobes_speeds)
-            lobe_curves["pass"] = pass_lobes(study, setup, dyn, speeds)
+            lobe_curves["pass"] = pass_lobes(study, setup, rigid_dyn, speeds)
             for label, other in (("first", 1), ("last", study.workpiece.tool_path.n_passes)):
                 if other != k:
                     o_setup = sim.pass_setup(study, other)

@@ -206,15 +206,24 @@ def write_simulate(f: h5py.File, setup, dyn, resp, tooth_frequency_hz: float, cl
     put(g, "harmonic_index", setup.harmonic_index, "1", "spindle-frequency multiples in the steady response")
     put(g, "cutting_force_n", np.broadcast_to(setup.force_n, (n_pos,) + setup.force_n.shape), "N",
         "kinematic force on the workpiece, workpiece frame")
-    put(g, "workpiece_displacement", resp.displacement, "m, rad",
-        "(u_x, u_y, u_z, theta_x, theta_y, theta_z) about the current centre of mass")
-    put(g, "workpiece_acceleration", resp.acceleration, "m/s^2, rad/s^2")
+    if hasattr(resp, "modal_displacement"):  # flexible workpiece through its lowest modes
+        g.attrs["workpiece_model"] = "flexible"
+        put(g, "workpiece_model", "flexible", "")
+        put(g, "modal_displacement", resp.modal_displacement, "m sqrt(kg)", "mass-normalised modal coordinates")
+        put(g, "cut_point_displacement_m", resp.cut_displacement_m, "m", "workpiece at the cutting point")
+    else:
+        g.attrs["workpiece_model"] = "rigid"
+        put(g, "workpiece_model", "rigid", "")
+        put(g, "workpiece_displacement", resp.displacement, "m, rad",
+            "(u_x, u_y, u_z, theta_x, theta_y, theta_z) about the current centre of mass")
+        put(g, "workpiece_acceleration", resp.acceleration, "m/s^2, rad/s^2")
     put(g, "contact_displacement_m", resp.contact_displacement_m, "m",
         "dynamic d_i in the local frames (index 2 normal; > 0 towards lift-off)")
     put(g, "contact_force_n", resp.contact_force_n, "N", "static + dynamic (Q_x, Q_y, P), local frames")
     put(g, "static_normal_force_n", dyn.static.normal_force_n, "N", "static preload at each sampled position")
     put(g, "static_tangential_force_n", dyn.static.tangential_force_n, "N")
-    put(g, "contact_stiffness_n_per_m", dyn.contact_stiffness_n_per_m, "N/m")
+    put(g, "contact_stiffness_n_per_m", np.broadcast_to(dyn.contact_stiffness_n_per_m,
+                                                        (n_pos,) + np.shape(dyn.contact_stiffness_n_per_m)[-2:]), "N/m")
     put(g, "mass_kg", [m.mass_kg for m in setup.masses], "kg")
     put(g, "center_of_mass_m", np.array([m.center_of_mass_m for m in setup.masses]), "m")
     return g

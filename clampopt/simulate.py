@@ -251,26 +251,30 @@ class TimeDomainResult:
     steps_per_tooth: int
 
 
-def _state_matrices(m, k, c, spindle, arm, frame_rot, dt):
-    """Continuous state equation of workpiece (6 DOF) + tool (n_a axes) driven by the force on
-    the tool F (pass frame, 3): the workpiece gets -F at the cutting point."""
+def _state_matrices(m, k, c, spindle, cut_map, frame_rot, dt):
+    """Continuous state equation of workpiece (n_w coordinates: 6 rigid DOF, or modal
+    coordinates of the FE model) + tool (n_a axes) driven by the force on the tool F (pass
+    frame, 3): the workpiece gets -F at the cutting point. ``cut_map`` (3, n_w) is the
+    cutting point's displacement (workpiece frame) per workpiece coordinate; its transpose
+    maps a force there to the generalised force (collocated)."""
     n_a = len(spindle)
-    n = 6 + n_a
+    n_w = m.shape[0]
+    n = n_w + n_a
     mm = np.zeros((n, n))
     kk = np.zeros((n, n))
     cc = np.zeros((n, n))
-    mm[:6, :6], kk[:6, :6], cc[:6, :6] = m, k, c
+    mm[:n_w, :n_w], kk[:n_w, :n_w], cc[:n_w, :n_w] = m, k, c
     for j, ax in enumerate(spindle):
-        mm[6 + j, 6 + j] = ax.mass_kg
-        kk[6 + j, 6 + j] = ax.stiffness_n_per_m
-        cc[6 + j, 6 + j] = ax.damping_n_s_per_m
+        mm[n_w + j, n_w + j] = ax.mass_kg
+        kk[n_w + j, n_w + j] = ax.stiffness_n_per_m
+        cc[n_w + j, n_w + j] = ax.damping_n_s_per_m
     # force input: tool force F_pass (3) -> workpiece frame R^T F -> generalised
     f_wp = frame_rot.T  # (3,3) pass -> workpiece
     b_force = np.zeros((n, 3))
-    b_force[:6] = -point_map(arm).T @ f_wp
+    b_force[:n_w] = -cut_map.T @ f_wp
     axes_index = {"x": 0, "y": 1, "z": 2}
     for j, ax in enumerate(spindle):
-        b_force[6 + j] = f_wp[axes_index[ax.axis]]
+        b_force[n_w + j] = f_wp[axes_index[ax.axis]]
     minv = np.linalg.inv(mm)
     a = np.zeros((2 * n, 2 * n))
     a[:n, n:] = np.eye(n)
@@ -289,10 +293,10 @@ def _state_matrices(m, k, c, spindle, arm, frame_rot, dt):
     gamma0 = e[: 2 * n, 2 * n: 2 * n + 3] - gamma1
     # relative displacement r = tool - workpiece at the cutting point, pass frame (x, y)
     rel = np.zeros((2, 2 * n))
-    wp_point = frame_rot @ point_map(arm)  # (3, 6) pass-frame displacement of the cut point
-    rel[:, :6] = -wp_point[:2]
+    wp_point = frame_rot @ cut_map  # (3, n_w) pass-frame displacement of the cut point
+    rel[:, :n_w] = -wp_point[:2]
     for j, ax in enumerate(spindle):
-        rel[:, 6 + j] = frame_rot[:2, axes_index[ax.axis]]
+        rel[:, n_w + j] = frame_rot[:2, axes_index[ax.axis]]
     return phi, gamma0, gamma1, rel
 
 
@@ -377,23 +381,36 @@ def _integrate(x0, phis, gam0s, gam1s, rels, seg, n_steps, delay, dt, omega, fee
 
 def time_domain(study: Study, setup: PassSetup, dyn: PassDynamics, steps_per_tooth: int | None = None,
                 revolutions_per_position: float | None = None, entry: bool = True,
-                regenerative: bool = True) -> TimeDomainResult:
+                regenerative: bool = True, flexible=None) -> TimeDomainResult:
     """Transient simulation of the coupled workpiece + spindle–tool system.
 
     ``revolutions_per_position=None``: the whole pass in real time (the tool moves at the
     feed rate; the dynamics of the nearest sampled position ahead are in force).
     A number: dwell that many revolutions at each sampled position instead (the tool does
-    not advance within a dwell), which is how the steady state is checked."""
+    not advance within a dwell), which is how the steady state is checked.
+
+    ``flexible``: a :class:`clampopt.flexible_response.FlexiblePassModel`; the workpiece is
+    then its lowest modes (modal coordinates, no static correction), ``dyn`` is not used
+    for the workpiece and ``displacement`` holds the modal coordinates."""
     cut = study.cutting
     n_s = steps_per_tooth or study.spec.analysis.steps_per_tooth
     dt = cut.tooth_period_s / n_s
     frame = pass_frame(study.spec.tool_path.pass_direction, study.spec.tool_path.stripe_direction,
                        cut.down_milling).rotation
-    mats = [
-        _state_matrices(setup.mass_matrix[p], dyn.stiffness_matrix[p], dyn.damping_matrix[p], study.spindle,
-                        setup.tool_position_m[p] - setup.masses[p].center_of_mass_m, frame, dt)
-        for p in range(setup.n_positions)
-    ]
+    if flexible is None:
+        mats = [
+            _state_matrices(setup.mass_matrix[p], dyn.stiffness_matrix[p], dyn.damping_matrix[p], study.spindle,
+                            point_map(setup.tool_position_m[p] - setup.masses[p].center_of_mass_m), frame, dt)
+            for p in range(setup.n_positions)
+        ]
+    else:
+        w = flexible.omega_rad_per_s
+        n_m = len(w)
+        mats = [
+            _state_matrices(np.eye(n_m), np.diag(w**2), np.diag(2 * flexible.damping_ratio * w), study.spindle,
+                            flexible.cut_modal[p].T, frame, dt)
+            for p in range(setup.n_positions)
+        ]
     phis = np.stack([m[0] for m in mats])
     gam0 = np.stack([m[1] for m in mats])
     gam1 = np.stack([m[2] for m in mats])
@@ -423,9 +440,13 @@ def time_domain(study: Study, setup: PassSetup, dyn: PassDynamics, steps_per_too
         runout, cut.k_tc_pa, cut.k_rc_pa, cut.k_ac_pa, cut.k_te_n_per_m, cut.k_re_n_per_m, cut.k_ae_n_per_m,
         cut.helix_model, ramp, regenerative)
     n_dof = ns // 2
-    q = xs[:, :6]
-    n_c = dyn.contact_stiffness_n_per_m.shape[1]
-    d = np.einsum("tj,tjk->tk", q, setup.wrench[seg]).reshape(len(t), n_c, 3)
+    n_w = phis.shape[1] // 2 - len(study.spindle)
+    q = xs[:, :n_w]
+    if flexible is None:
+        n_c = dyn.contact_stiffness_n_per_m.shape[1]
+        d = np.einsum("tj,tjk->tk", q, setup.wrench[seg]).reshape(len(t), n_c, 3)
+    else:
+        d = np.einsum("ick,tk->tic", flexible.contact_modal, q)
     return TimeDomainResult(
         time_s=t, position_index=seg, front_m=fronts, cutting_force_n=-(f_tool @ frame),
-        displacement=q, tool_displacement_m=xs[:, 6:n_dof], contact_displacement_m=d, steps_per_tooth=n_s)
+        displacement=q, tool_displacement_m=xs[:, n_w:n_dof], contact_displacement_m=d, steps_per_tooth=n_s)

@@ -103,3 +103,19 @@ def test_simulate_cli_writes_layout(tmp_path, capsys):
         assert f["simulate/tooth_frequency_hz"][()] == pytest.approx(166.6667, rel=1e-5)
         assert f["simulate/contact_displacement_m"].attrs["units"] == "m"
     assert (tmp_path / "cutting_force.png").exists() and (tmp_path / "contact_motion.png").exists()
+
+
+def test_flexible_time_domain_converges_to_flexible_steady_state(pocket):
+    """The flexible workpiece through its lowest modes: both routes agree (like for like:
+    the time domain has no static correction, so neither has the steady state here)."""
+    from clampopt.flexible_response import flexible_pass_model, flexible_steady_response
+
+    setup = pass_setup(pocket, 1, spacing_m=0.1)
+    dyn = pass_dynamics(pocket, setup, FIRST)
+    model = flexible_pass_model(pocket, setup, FIRST, n_modes=8, element_size_m=0.05, patch_half_size_m=0.01)
+    ss = flexible_steady_response(setup, model, static_correction="none")
+    revs = 12
+    td = time_domain(pocket, setup, dyn, revolutions_per_position=revs, flexible=model)
+    dynamic = ss.contact_displacement_m
+    got = last_revolution(td, setup, revs)
+    assert np.abs(got - dynamic).max() < 0.01 * np.abs(dynamic).max()
