@@ -185,3 +185,42 @@ def test_cli_exit_statuses(tmp_path, capsys):
         assert f["stability/restraint_worst_tool_position_m"].shape == (3,)
         assert not f["stability/stable"][()]
         assert f["stability/limiting_contact"][()].decode() in ("L2", "restraint", "L3", "L1")
+
+
+def test_quasi_static_block_every_check_against_equilibrium(pocket):
+    """A slowly cut block (10 rpm: no inertia) under a known force history: lift-off, slip
+    and restraint against the equilibrium solution computed independently at each instant
+    (direct solve K d = G(t), nonlinear Hertz law, per-instant linear programme)."""
+    slow = modified(pocket, {"cutting": {"spindle_speed_rpm": 10.0, "radial_depth_mm": 25.4,
+                                         "feed_rate_mm_per_s": 0.4},
+                             "cutting_coefficients": {"tangential_edge_n_per_mm": 0.0, "radial_edge_n_per_mm": 0.0},
+                             "analysis": {"sample_spacing_mm": 200.0, "steps_per_tooth": 128, "harmonics": 64}})
+    ev = PassEvaluator(slow, 1, quasi_static=True)
+    forces = np.array([6830.0, 4330.0])
+    m = ev(forces)
+    s = ev.setup
+    from clampopt.simulate import pass_dynamics, static_along_pass
+    st = static_along_pass(s, forces)
+    dyn = pass_dynamics(slow, s, forces, st)
+    laws = slow.fixture.laws
+    lift, slip, lam = [], [], []
+    for p in range(s.n_positions):
+        g = s.generalized_force[p][ev.instants]  # (n_i, 6) about the CoM
+        q = np.linalg.solve(dyn.stiffness_matrix[p], g.T).T
+        d = (q @ s.wrench[p]).reshape(len(g), -1, 3)
+        delta = st.normal_approach_m[p]
+        lift.append((d[..., 2] / delta).max(axis=0))
+        p_t = laws.normal_force_n(delta - d[..., 2])
+        q_t = st.tangential_force_n[p] - st.stiffness_n_per_m[p, :, :2] * d[..., :2]
+        with np.errstate(divide="ignore"):  # a lifted contact has P = 0: ratio inf on both sides
+            slip.append((np.linalg.norm(q_t, axis=-1) / (laws.friction_coefficient * p_t)).max(axis=0))
+        com = s.masses[p].center_of_mass_m
+        w_g = np.concatenate([s.problems[p].gravity_wrench[:3], np.cross(com, s.problems[p].gravity_wrench[:3])])
+        for w in g[::8]:
+            w_o = np.concatenate([w[:3], w[3:] + np.cross(com, w[:3])])
+            lam.append(plain_lp_factor(slow.fixture, 8, forces, w_g, w_o))
+    peak = np.max(np.abs(np.max(lift, axis=0)))
+    assert m.liftoff_ratio == pytest.approx(np.max(lift, axis=0), abs=0.01 * peak)
+    assert m.slip_ratio == pytest.approx(np.max(slip, axis=0), rel=0.02)
+    assert m.restraint_load_factor <= min(lam) * (1 + 1e-6)  # every instant, not only the sampled ones
+    assert m.restraint_load_factor == pytest.approx(min(lam), rel=0.02)
