@@ -57,7 +57,7 @@ def bench_modal(study) -> None:
     print("modal analysis:")
     print(f"  rigid, one pass (static solve included)   {one:9.2f} ms median")
     print(f"  rigid sweep, {len(sweep.pass_index)} passes (static incl.)   {t_sweep:9.2f} s")
-    for label, size in (("default mesh", None), ("~20 000 DOF", 0.018)):
+    for label, size in (("default mesh", None), ("50 mm mesh", 0.05)):
         t0 = time.perf_counter()
         res = flexible_modal(study, 1, [6830, 4330], element_size_m=size)
         dt = time.perf_counter() - t0
@@ -127,7 +127,7 @@ def bench_chatter_and_nonlinear(study) -> None:
     print(f"  spectral radius at the operating point    {t_ch * 1e3 / len(ch.position_index):9.1f} ms a position "
           f"(rho {ch.max_spectral_radius:.3f})")
     print(f"  lobe diagram, 200 speeds                  {t_lobes:9.2f} s")
-    simulate_nonlinear(study, setup, 0, [6830, 4330], revolutions=2)  # JIT warm-up
+    simulate_nonlinear(study, setup, 0, [6830, 4330])  # JIT warm-up
     t0 = time.perf_counter()
     res = simulate_nonlinear(study, setup, 0, [6830, 4330])
     t_nl = time.perf_counter() - t0
