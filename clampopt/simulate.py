@@ -180,6 +180,8 @@ class PassDynamics:
     contact_stiffness_n_per_m: np.ndarray  # (n_pos, n_c, 3)
     stiffness_matrix: np.ndarray  # (n_pos, 6, 6)
     damping_matrix: np.ndarray  # (n_pos, 6, 6)
+    rayleigh_alpha_per_s: float = 0.0  # C = alpha M + beta K
+    rayleigh_beta_s: float = 0.0
 
 
 def pass_dynamics(study: Study, setup: PassSetup, clamp_forces_n, statics: PassStatics | None = None) -> PassDynamics:
@@ -189,7 +191,7 @@ def pass_dynamics(study: Study, setup: PassSetup, clamp_forces_n, statics: PassS
     n_pos = k.shape[0]
     kk = np.matmul(setup.wrench * k.reshape(n_pos, 1, -1), setup.wrench.transpose(0, 2, 1))
     c = study.damping.alpha_per_s * setup.mass_matrix + study.damping.beta_s * kk
-    return PassDynamics(statics, k, kk, c)
+    return PassDynamics(statics, k, kk, c, study.damping.alpha_per_s, study.damping.beta_s)
 
 
 @dataclass(frozen=True)
@@ -207,12 +209,19 @@ def harmonic_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = 
     """q_k = H(k W) G_k, (n_pos, n_h, 6) complex (MODEL.md Section 6); ``quasi_static`` drops
     inertia and damping (q = K^-1 G)."""
     omega = setup.spindle_omega_rad_per_s * setup.harmonic_index  # (n_h,)
-    m, k, c = setup.mass_matrix, dyn.stiffness_matrix, dyn.damping_matrix
+    m, k = setup.mass_matrix, dyn.stiffness_matrix
     if quasi_static:
         return np.linalg.solve(k[:, None].astype(complex), setup.force_harmonics[..., None])[..., 0]
-    dyn_mat = (k[:, None] - (omega**2)[None, :, None, None] * m[:, None]
-               + 1j * omega[None, :, None, None] * c[:, None])
-    return np.linalg.solve(dyn_mat, setup.force_harmonics[..., None])[..., 0]
+    # Rayleigh damping is classical: H = Phi diag(1 / (w_r^2 - w^2 + i w (alpha + beta w_r^2))) Phi^T
+    # with mass-normalised modes Phi (K Phi = M Phi W^2), the same as solving
+    # (K - w^2 M + i w C) q = G, at a third of the cost
+    chol_inv = np.linalg.inv(np.linalg.cholesky(m))
+    w2, vec = np.linalg.eigh(chol_inv @ k @ chol_inv.transpose(0, 2, 1))
+    phi = chol_inv.transpose(0, 2, 1) @ vec  # (n_pos, 6, 6), columns mass-normalised
+    modal_force = np.matmul(setup.force_harmonics, phi)  # (n_pos, n_h, 6)
+    den = (w2[:, None, :] - (omega**2)[None, :, None]
+           + 1j * omega[None, :, None] * (dyn.rayleigh_alpha_per_s + dyn.rayleigh_beta_s * w2[:, None, :]))
+    return np.matmul(modal_force / den, phi.transpose(0, 2, 1))
 
 
 def to_time(setup: PassSetup, harmonics: np.ndarray, n_t: int | None = None) -> np.ndarray:
