@@ -40,7 +40,7 @@ def bench_static(study) -> None:
     it = iter(forces)
     warm = median_ms(lambda: solve_static(problem, next(it), warm_start=ref), repeat=50)
     steps = [solve_static(problem, f).newton_steps for f in forces[:10]]
-    print(f"static solve, pocket pass 1 (8 contacts, random clamp forces 1000-8000 N):")
+    print("static solve, pocket pass 1 (8 contacts, random clamp forces 1000-8000 N):")
     print(f"  first call incl. numba JIT load/compile   {first * 1e3:9.1f} ms")
     print(f"  cold start (frictionless load path)       {cold:9.3f} ms median")
     print(f"  warm start (previous solution given)      {warm:9.3f} ms median")

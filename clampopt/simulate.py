@@ -26,10 +26,9 @@ from numba import njit
 from .config import Study
 from .cutting import (axial_slices, engagement_angles, pass_frame, revolution_times,
                       workpiece_cutting_force)
-from .dynamics import contact_stiffness_matrix, mass_matrix
+from .dynamics import mass_matrix
 from .fixture import wrench_matrix
-from .geometry import MassProperties
-from .statics import StaticSolution, solve_static, static_problem
+from .statics import solve_static, static_problem
 
 
 def skew(v) -> np.ndarray:

@@ -24,7 +24,6 @@ optimiser calls: everything that does not depend on the clamp forces is computed
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -195,29 +194,18 @@ def load_factor(rset: RestraintSet, clamp_forces_n, gravity_wrench, machining_wr
     return np.where(bad, -np.inf, best)
 
 
-@lru_cache(maxsize=8)
-def _cached_restraint_set(key, fixture_ref) -> RestraintSet:
-    fixture, n_sides = fixture_ref.value
-    return restraint_set(fixture, n_sides)
-
-
-class _Ref:
-    """Hashable-by-identity holder so lru_cache can key on a fixture object."""
-
-    def __init__(self, value):
-        self.value = value
-
-    def __hash__(self):
-        return id(self.value[0]) ^ self.value[1]
-
-    def __eq__(self, other):
-        return self.value[0] is other.value[0] and self.value[1] == other.value[1]
+_RESTRAINT_SETS: dict = {}  # (id(fixture), n_sides) -> (fixture, set); the fixture is kept so its id stays unique
 
 
 def fixture_restraint_set(fixture: Fixture, n_sides: int) -> RestraintSet:
-    """:func:`restraint_set`, computed once per fixture object and polygon size."""
-    ref = _Ref((fixture, n_sides))
-    return _cached_restraint_set(hash(ref), ref)
+    """:func:`restraint_set`, computed once per fixture object and polygon size (the facets
+    depend only on the layout, friction and polygon, not on the pass or the clamp forces)."""
+    key = (id(fixture), n_sides)
+    if key not in _RESTRAINT_SETS:
+        if len(_RESTRAINT_SETS) >= 8:
+            _RESTRAINT_SETS.clear()
+        _RESTRAINT_SETS[key] = (fixture, restraint_set(fixture, n_sides))
+    return _RESTRAINT_SETS[key][1]
 
 
 # --------------------------------------------------------------------------- evaluation

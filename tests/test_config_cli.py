@@ -1,7 +1,6 @@
 """Configuration validation and the static command through the CLI."""
 
 import h5py
-import numpy as np
 import pytest
 
 from clampopt.cli import main
