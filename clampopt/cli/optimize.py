@@ -17,7 +17,7 @@ from clampopt.io import results
 from clampopt.registry import OPTIMIZERS
 from clampopt.cli._progress import Progress, compile_notice
 from clampopt.runs.optimize import (OptimizeRun, max_yield_utilization, optimize_options, parse_pass_range,
-                                    reuse_reason, run_optimize_passes)
+                                    reuse_reason, run_optimize_passes, stored_answers)
 from clampopt.runs.schedule import ranges_text
 
 
@@ -45,6 +45,10 @@ def optimize(config: Path = ConfigArg,
              grid_tolerance_n: Optional[float] = typer.Option(None, "--grid-tolerance-n", min=0.0,
                                                               help="grid method: refine until the step is below, N "
                                                                    "(default: config)"),
+             global_search_every: Optional[int] = typer.Option(
+                 None, "--global-search-every", min=1,
+                 help="method rays: passes 1, 1+N, ... by the global search, the others continued from the previous "
+                      "pass's answer (1: every pass global; default: config)"),
              verify: bool = typer.Option(False, "--verify",
                                          help="nonlinear contact check at every sampled position of the answer; "
                                               "exit 3 when it fails"),
@@ -72,7 +76,7 @@ def optimize(config: Path = ConfigArg,
             case, method, criterion, verify, refine, seed=seed, particles=particles, max_iterations=max_iterations,
             stall_iterations=stall_iterations, tolerance=tolerance, lower_bound_n=lower_bound_n,
             upper_bound_n=upper_bound_n, upper_bound_ceiling_n=upper_bound_ceiling_n,
-            grid_tolerance_n=grid_tolerance_n)
+            grid_tolerance_n=grid_tolerance_n, global_search_every=global_search_every)
     def path_of(k: int) -> Path:
         return Path(output or results.default_path(case, k, "optimize"))
 
@@ -88,7 +92,7 @@ def optimize(config: Path = ConfigArg,
     infeasible = rejected = False
     t_all = time.perf_counter()
     with library_errors(), Progress(len(todo), "pass", quiet, plain_notes=single) as bar:
-        for run in run_optimize_passes(case, todo, options, bar.note):
+        for run in run_optimize_passes(case, todo, options, bar.note, stored=stored_answers(case, options)):
             path = path_of(run.pass_index)
             with writing(path):
                 run.write(path)

@@ -33,7 +33,7 @@ from clampopt.model.geometry import MassProperties
 from clampopt.model.statics import StaticSolution
 from clampopt.registry import CRITERIA, OPTIMIZERS
 
-SCHEMA_VERSION = "2"  # 2: input digest (input_digest, input_config_sha256, input_options)
+SCHEMA_VERSION = "3"  # 2: input digest (input_digest, input_config_sha256, input_options); 3: continuation
 
 
 def _sha256(obj) -> str:
@@ -405,6 +405,13 @@ def read_pass_summary(path) -> dict:
             "limiting_contact": s["limiting_contact"][()].decode(),
             "limiting_check": s["limiting_check"][()].decode(),
         }
+
+
+def read_active_positions(path):
+    """``/optimize/nonlinear/active_positions`` of a certified pass result (``None``: none)."""
+    with h5py.File(path, "r") as f:
+        key = "optimize/nonlinear/active_positions"
+        return np.asarray(f[key][()], int) if key in f else None
 
 
 def write_nonlinear(parent: h5py.Group, res, setup, name: str = "nonlinear") -> h5py.Group:

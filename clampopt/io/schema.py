@@ -281,6 +281,11 @@ class OptimizerSpec(Strict):
     grid_tolerance_n: float = Field(default=1.0, gt=0, description="grid method: refine until the step is below")
     grid_points: int = Field(default=9, ge=3, le=101, description="grid method: points per axis")
     seed: int = Field(default=0, description="PSO random seed (with the pass index)")
+    global_search_every: int = Field(
+        default=16, ge=1, le=1_000_000,
+        description="continuation (method rays): passes 1, 1+N, 1+2N, ... are solved by the full global search, "
+                    "every other pass by a local search from the previous pass's answer, with the global search as "
+                    "the fallback (1: every pass global; pso and grid always search each pass globally)")
 
     @model_validator(mode="after")
     def _bounds(self):

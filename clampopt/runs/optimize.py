@@ -99,6 +99,7 @@ class OptimizeRun:
     check: object | None = None  # NonlinearPassResult at the answer, every sampled position
     certified: CertifiedResult | None = None
     refined: object | None = None  # RefineResult
+    continuation: "Continuation | None" = None
 
     @property
     def stable(self) -> bool:
@@ -131,6 +132,8 @@ class OptimizeRun:
                 results.write_nonlinear(g, self.check, self.setup, "verify")
             if self.refined is not None:
                 results.write_refine(g, self.refined, self.setup)
+            if self.continuation is not None:
+                self.continuation.write(g)
         return Path(path)
 
     def _write_actuators(self, g) -> None:
@@ -159,21 +162,68 @@ class OptimizeRun:
                                       title=f"{stem}: pass {k} at the answer ({o.criterion} criterion)")]
 
 
+@dataclass(frozen=True)
+class Continuation:
+    """How a pass of a continued study was started (docs/model.md Section 8.5).
+
+    ``mode``: 'global' (an anchor pass, or continuation off), 'local' (a local search from
+    the previous pass's answer ``start_n``), 'fallback' (the local answer was not trusted,
+    ``reason`` says why, and the global search gave the answer)."""
+
+    mode: str
+    from_pass: int = -1
+    start_n: np.ndarray | None = None
+    reason: str = ""
+
+    def write(self, g) -> None:
+        c = g.create_group("continuation")
+        c.attrs["description"] = "how this pass was started: global search, or local from the previous answer"
+        results.put(c, "mode", self.mode, "", "global (anchor pass) | local | fallback (local not trusted)")
+        results.put(c, "from_pass", int(self.from_pass), "", "pass whose answer started the local search (-1: none)")
+        start = np.full(g["clamp_forces_n"].shape, np.nan) if self.start_n is None else self.start_n
+        results.put(c, "start_clamp_forces_n", np.asarray(start, float), "N", "the previous pass's answer")
+        results.put(c, "reason", self.reason, "", "why the local answer needed the global search")
+
+
+def continues(options: OptimizeOptions, pass_index: int) -> bool:
+    """Whether ``pass_index`` starts from its predecessor's answer: method ``rays`` and not an
+    anchor pass (1, 1 + N, 1 + 2N, ... with N = ``global_search_every``)."""
+    every = options.settings.global_search_every
+    return options.method == "rays" and every > 1 and (pass_index - 1) % every != 0
+
+
 def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions | None = None,
-                 progress: Callable[[str], None] | None = None) -> OptimizeRun:
+                 progress: Callable[[str], None] | None = None, start: PassAnswer | None = None) -> OptimizeRun:
     """The answer of ``pass_index`` under the criterion in force (``options``:
     :func:`optimize_options`, default the configuration's); ``progress`` receives one line
     per iteration. A certified criterion (``nonlinear``) runs the fast-criterion optimiser
-    first and starts the certified search (:func:`clampopt.study.certify.certify`) from it."""
+    first and starts the certified search (:func:`clampopt.study.certify.certify`) from it.
+    ``start``: the previous pass's answer (continuation, :func:`run_optimize_passes`): a
+    local search from it, the global search only when the local answer is not trusted."""
     k = resolve_pass(case, pass_index)
     o = options or optimize_options(case)
     crit = CRITERIA.get(o.criterion)
+    if start is not None and o.method != "rays":
+        raise OptionError(f"continuation needs --method rays (given {o.method})")
     if getattr(crit, "certified", False):
-        return _run_certified(case, k, o, crit, progress)
+        return _run_certified(case, k, o, crit, progress, start)
     ev = PassEvaluator(case, k, o.criterion)
-    res = optimize(ev, o.settings, o.method, progress)
+    if start is not None:
+        from clampopt.study.certify import rays
+
+        res = rays(ev, o.settings, progress, start_n=start.clamp_forces_n)
+        why = res.extras.get("fallback", "")
+        cont = Continuation("fallback" if why else "local", k - 1, start.clamp_forces_n, why)
+    else:
+        res = optimize(ev, o.settings, o.method, progress)
+        cont = Continuation("global")
+    return _post_steps(case, k, o, crit, ev, res, cont)
+
+
+def _post_steps(case, k, o, crit, ev, res, cont) -> OptimizeRun:
+    """``--verify`` or ``--refine nonlinear`` on a fast-criterion optimum."""
     if not (o.verify or o.refine) or not res.margins.statically_feasible:
-        return OptimizeRun(case, k, o, ev.setup, res)
+        return OptimizeRun(case, k, o, ev.setup, res, continuation=cont)
     from clampopt.checks.nonlinear import simulate_pass_nonlinear
     from clampopt.checks.refine import refine_nonlinear
 
@@ -185,9 +235,9 @@ def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions
                          stable=bool(margins.stable and res.stable), margins=margins,
                          message=res.message or ("" if ref.stable else "the nonlinear check does not hold up to "
                                                  "the bound ceiling along the optimum's direction"))
-        return OptimizeRun(case, k, o, ev.setup, answer, linear=res, check=ref.check, refined=ref)
+        return OptimizeRun(case, k, o, ev.setup, answer, linear=res, check=ref.check, refined=ref, continuation=cont)
     check = simulate_pass_nonlinear(case, ev.setup, res.clamp_forces_n)
-    return OptimizeRun(case, k, o, ev.setup, res, check=check)
+    return OptimizeRun(case, k, o, ev.setup, res, check=check, continuation=cont)
 
 
 def crit_nonlinear():
@@ -195,13 +245,27 @@ def crit_nonlinear():
     return CRITERIA.get("nonlinear")
 
 
-def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress) -> OptimizeRun:
+def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress, start=None) -> OptimizeRun:
+    from clampopt.study.certify import NonlinearOracle
+
     ev = PassEvaluator(case, k, crit.screen)
-    lin = optimize(ev, o.settings, o.method, progress)
     s = o.settings
     lower, upper = case.fixture.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)
-    cert = certify(case, ev.setup, lower, upper,
-                   start_n=lin.clamp_forces_n if lin.stable else None, progress=progress)
+    oracle = NonlinearOracle(case, ev.setup)
+    lin, cont = None, Continuation("global")
+    if start is not None:  # continuation: no fast start, a local certified search from the neighbour
+        if start.active_positions is not None:
+            oracle.seed_active(start.active_positions)
+        cert = certify(case, ev.setup, lower, upper, start_n=start.clamp_forces_n, progress=progress,
+                       oracle=oracle, local=True)
+        why = cert.extras.get("fallback", "")
+        cont = Continuation("fallback" if why else "local", k - 1, start.clamp_forces_n, why)
+        if why and progress:
+            progress(f"continuation: {why}; global search")
+    if start is None or cont.reason:
+        lin = optimize(ev, o.settings, o.method, progress)
+        cert = certify(case, ev.setup, lower, upper, start_n=lin.clamp_forces_n if lin.stable else None,
+                       progress=progress, oracle=oracle)
     margins = with_yield(crit.verdict(ev(cert.clamp_forces_n, all_checks=True), cert.certificate))
     hist = cert.history_clamp_forces_n
     if len(hist) == 0:
@@ -211,8 +275,10 @@ def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress) -> Op
         norm_n=cert.norm_n, stable=cert.stable, evaluations=cert.simulations, upper_bound_n=s.upper_bound_ceiling_n,
         history_gbest_norm_n=np.linalg.norm(hist, axis=1), history_gbest_clamp_forces_n=hist,
         history_gbest_stable=np.full(len(hist), cert.stable), margins=margins,
-        wall_time_s=lin.wall_time_s + cert.wall_time_s, seed=s.seed, message=cert.message)
-    return OptimizeRun(case, k, o, ev.setup, res, linear=lin, check=cert.certificate, certified=cert)
+        wall_time_s=(lin.wall_time_s if lin is not None else 0.0) + cert.wall_time_s, seed=s.seed,
+        message=cert.message)
+    return OptimizeRun(case, k, o, ev.setup, res, linear=lin, check=cert.certificate, certified=cert,
+                       continuation=cont)
 
 
 def reuse_reason(case: Case, options: OptimizeOptions, path: str | Path) -> str | None:
@@ -235,16 +301,77 @@ def reuse_reason(case: Case, options: OptimizeOptions, path: str | Path) -> str 
     return "options changed"
 
 
+@dataclass(frozen=True)
+class PassAnswer:
+    """What a continued pass takes from its predecessor: the answer and, under a certified
+    criterion, the positions that failed during its search (the next search starts with them)."""
+
+    clamp_forces_n: np.ndarray
+    active_positions: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, run: "OptimizeRun") -> "PassAnswer | None":
+        if not run.result.stable:
+            return None
+        active = None if run.certified is None else np.asarray(run.certified.active_positions, int)
+        return cls(np.asarray(run.result.clamp_forces_n, float), active)
+
+
+NOT_STORED = object()
+"""``stored(k)``'s answer when pass ``k`` has no reusable result."""
+
+
+def stored_answers(case: Case, options: OptimizeOptions, results_dir: str | Path | None = None):
+    """``stored(k)`` for :func:`run_optimize_passes`: the answer of pass ``k`` from its result
+    file at the default path when that file is reusable (:func:`reuse_reason`): the forces if
+    stable, ``None`` if not; :data:`NOT_STORED` otherwise."""
+    def stored(k: int):
+        path = results.default_path(case, k, "optimize", results_dir)
+        if reuse_reason(case, options, path) is not None:
+            return NOT_STORED
+        row = results.read_pass_summary(path)
+        if not row["stable"]:
+            return None
+        return PassAnswer(np.asarray(row["clamp_forces_n"], float), results.read_active_positions(path))
+    return stored
+
+
 def run_optimize_passes(case: Case, passes: list[int], options: OptimizeOptions | None = None,
                         progress: Callable[[str], None] | None = None,
-                        skip: Callable[[int], bool] | None = None) -> Iterator[OptimizeRun]:
+                        skip: Callable[[int], bool] | None = None,
+                        stored: Callable[[int], object] | None = None) -> Iterator[OptimizeRun]:
     """:func:`run_optimize` for each of ``passes`` in turn, yielding each result as it is
-    done; passes for which ``skip(k)`` is true are left out (resuming a study)."""
+    done; passes for which ``skip(k)`` is true are left out (resuming a study).
+
+    Continuation (:func:`continues`): a pass starts from its predecessor's answer, which
+    comes from this run, from ``stored(k - 1)`` (the :class:`PassAnswer` of a reusable result
+    file, ``None`` for a reusable unstable one, :data:`NOT_STORED` for none), or is computed
+    here from the pass's anchor on (not yielded). The answer of a pass is therefore the same
+    whichever range, chunking or ``-j`` produced it: anchors are global, each other pass
+    continues from the same predecessor."""
     o = options or optimize_options(case)
+    answers: dict[int, PassAnswer | None] = {}
+
+    def answer_of(j: int):
+        if j in answers:
+            return answers[j]
+        got = stored(j) if stored is not None else NOT_STORED
+        if got is NOT_STORED:
+            if progress:
+                progress(f"continuation: pass {j} (not stored) computed first")
+            got = PassAnswer.of(run_optimize(case, j, o, None, start_of(j)))
+        answers[j] = got
+        return got
+
+    def start_of(j: int):
+        return answer_of(j - 1) if continues(o, j) else None
+
     for k in passes:
         if skip is not None and skip(k):
             continue
-        yield run_optimize(case, k, o, progress)
+        run = run_optimize(case, k, o, progress, start_of(k))
+        answers[k] = PassAnswer.of(run)
+        yield run
 
 
 def max_yield_utilization(run: OptimizeRun) -> float:

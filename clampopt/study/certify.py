@@ -29,6 +29,12 @@ around a boolean oracle ``holds(F)`` and the geometry of the problem rather than
   position where it fails is recorded (``below_fails_at``). Should ``0.97 F`` hold (the
   check is not monotone along the ray), the search continues below it.
 
+* **Continuation** (``local=True``, docs/model.md Section 8.5). A pass of a study starts
+  from its neighbour's answer: the ray through it, then the pattern search with a small
+  first step. The local answer is not trusted, and the caller runs the global search instead,
+  when nothing holds along that ray, when the answer sits on an upper bound, or when it moved
+  more than ``TRUST_RAD`` away from the start direction (:func:`local_fallback_reason`).
+
 Works for any number of clamps (the direction set is a deterministic quasi-random point set
 on the sphere for three or more clamps). Fast checks enter only as the starting direction
 (``start_n``, e.g. the fast-criterion optimum); the final word is always the nonlinear check.
@@ -77,6 +83,12 @@ class NonlinearOracle:
         contact (static preload; always true under ``report``)."""
         fx = self.case.fixture
         return not (fx.enforce_yield and np.any(np.asarray(static_normal_force_n) > fx.laws.yield_force_n))
+
+    def seed_active(self, positions) -> None:
+        """Start with ``positions`` active (continuation: the positions that failed during the
+        previous pass's search; with the same positions the same search, whoever ran it)."""
+        self.order = [int(p) for p in sorted(positions) if 0 <= int(p) < self.setup.n_positions]
+        self._cache.clear()
 
     def _fail(self, p: int) -> None:
         if p in self.order:
@@ -224,6 +236,7 @@ class RaySearch:
         self.rel_tol = max(float(rel_tol), 1e-6)  # a zero tolerance would bisect between adjacent floats
         self.first_guess = first_guess_n
         self.progress = progress
+        self.down_factor = 0.8  # step down from a holding scale (continuation: closer, 0.95)
         self.best_s, self.best_d, self.best_fail = math.inf, None, None
         self.tried: list[np.ndarray] = []
         self.found: list[float] = []
@@ -242,9 +255,9 @@ class RaySearch:
         return s_hold
 
     def _down(self, d, s_hold: float, s_a: float) -> float:
-        """From a holding scale, step down by 0.8 to a failing one, then bisect."""
+        """From a holding scale, step down by ``down_factor`` to a failing one, then bisect."""
         while True:
-            s_next = max(0.8 * s_hold, s_a)
+            s_next = max(self.down_factor * s_hold, s_a)
             if s_next >= s_hold:
                 return self._accept(d, s_hold, None)
             if not self.holds(s_next * d):
@@ -347,9 +360,39 @@ class RaySearch:
         self.best_s, self.best_d, self.best_fail = math.inf, None, None
 
 
+LOCAL_STEP_RAD = 0.02
+"""First pattern-search step (rad) of a continued pass: a neighbour's answer is close."""
+LOCAL_DOWN_FACTOR = 0.95
+"""First step down along the start ray of a continued pass (neighbours differ by a few per cent)."""
+TRUST_RAD = 0.15
+"""A continued answer further than this (rad, 8.6 degrees) from its start direction is not
+trusted: it left the neighbourhood where the neighbour's answer says where the minimum is."""
+
+
+def _angle_rad(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    c = float(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)))
+    return math.acos(min(max(c, -1.0), 1.0))
+
+
+def local_fallback_reason(found_n, start_n, upper_n, trust_rad: float = TRUST_RAD) -> str:
+    """Why a continued (local) answer ``found_n`` from ``start_n`` needs the global search
+    ('' when it does not): nothing found, an upper bound reached, or the trust region left."""
+    if found_n is None:
+        return "nothing holds along the previous answer's direction within the bounds"
+    f, up = np.asarray(found_n, float), np.asarray(upper_n, float)
+    if np.any(f >= up * (1.0 - 1e-9)):
+        return "the local answer sits on an upper bound"
+    turned = _angle_rad(f, start_n)
+    if turned > trust_rad:
+        return (f"the local answer turned {math.degrees(turned):.1f} deg from the previous answer's direction "
+                f"(trust region {math.degrees(trust_rad):.1f} deg)")
+    return ""
+
+
 def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_tol: float = 0.01,
             scan_count: int | None = None, min_step_rad: float = 0.004, below_scale: float = 0.97,
-            progress=None, oracle=None, **nonlinear_kwargs) -> CertifiedResult:
+            progress=None, oracle=None, local: bool = False, **nonlinear_kwargs) -> CertifiedResult:
     """Minimum-norm clamp forces within ``lower_n <= F <= upper_n`` (per clamp) at which the
     nonlinear check holds at every sampled position of ``setup``'s pass (module docstring).
 
@@ -357,21 +400,33 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
     relative width of the final failing/holding bracket along the answer's ray (below
     ``1 - below_scale`` so that the recorded check at ``below_scale`` is meaningful).
     ``min_step_rad``: the direction refinement stops below this angular step. ``oracle``:
-    the check to certify against (default: :class:`NonlinearOracle` of this pass)."""
+    the check to certify against (default: :class:`NonlinearOracle` of this pass). ``local``:
+    continuation from ``start_n`` (a neighbour's answer) without the direction scan; when
+    :func:`local_fallback_reason` gives a reason, the result is not stable and carries it in
+    ``extras['fallback']`` (the caller then runs the global search, with the same oracle)."""
     t0 = time.perf_counter()
     n = case.fixture.n_clamps
     lower = np.broadcast_to(np.asarray(lower_n, float), (n,)).copy()
     upper = np.broadcast_to(np.asarray(upper_n, float), (n,)).copy()
     oracle = oracle or NonlinearOracle(case, setup, **nonlinear_kwargs)
-    scan = list(scan_directions(n, lower, upper, scan_count or (9 if n == 2 else 6 * n)))
+    start_ok = start_n is not None and np.all(np.asarray(start_n, float) > 0)
+    local = bool(local and start_ok)
+    scan = [] if local else list(scan_directions(n, lower, upper, scan_count or (9 if n == 2 else 6 * n)))
     guess = None
-    if start_n is not None and np.all(np.asarray(start_n, float) > 0):
+    if start_ok:
         guess = float(np.linalg.norm(start_n))
         scan.insert(0, np.asarray(start_n, float) / guess)
     search = RaySearch(oracle, lower, upper, rel_tol, guess, progress)
+    if local:
+        search.down_factor = LOCAL_DOWN_FACTOR
     for d in scan:
         search.try_direction(d)
-    step0 = 0.5 * (math.atan2(upper[1], lower[0]) - math.atan2(lower[1], upper[0])) / len(scan) if n == 2 else 0.25
+    if local:
+        step0 = LOCAL_STEP_RAD
+    elif n == 2:
+        step0 = 0.5 * (math.atan2(upper[1], lower[0]) - math.atan2(lower[1], upper[0])) / len(scan)
+    else:
+        step0 = 0.25
     step = step0
     confirmed = None  # (forces, certificate, below position, failing force) last confirmed at every position
     for _round in range(8):
@@ -385,6 +440,8 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
         if not certificate.stable:  # a position outside the active set fails (it joins it)
             step = max(step / 2, 4 * min_step_rad)
             if not search.raise_along_best():  # that ray no longer holds: scan the directions again
+                if local:  # (a continued pass leaves that to the global search)
+                    break
                 search.reset()
                 for d in scan:
                     search.try_direction(d)
@@ -405,6 +462,12 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
     n_hist = len(search.history)
     args = (np.array(search.tried), np.array(search.found), np.array(sorted(oracle.order)),
             np.array(search.history).reshape(n_hist, n))
+    if local:
+        why = local_fallback_reason(None if confirmed is None else confirmed[0], start_n, upper)
+        if why:
+            f = upper.copy() if confirmed is None else confirmed[0]
+            return CertifiedResult(f, float(np.linalg.norm(f)), False, None, None, below_scale, -1, *args,
+                                   oracle.simulations, time.perf_counter() - t0, why, {"fallback": why})
     if confirmed is not None:
         f, certificate, below_at, fail = confirmed
         return CertifiedResult(f, float(np.linalg.norm(f)), True, certificate, fail,
@@ -440,28 +503,54 @@ class EvaluatorOracle:
         return self.evaluator.batch(np.asarray(clamp_forces_n, float)[None, :])[0]
 
 
-def rays(evaluator, settings, progress=None):
+def rays(evaluator, settings, progress=None, start_n=None):
     """The ray search of this module under the evaluator's (fast) criterion, within
     ``lower_bound_n <= F <= upper_bound_ceiling_n``: deterministic, and the search the
-    certified criterion runs with the nonlinear check as its oracle."""
+    certified criterion runs with the nonlinear check as its oracle.
+
+    ``start_n`` (continuation): a local search from a neighbour's answer; when
+    :func:`local_fallback_reason` gives a reason, the global search runs as well and the
+    result's ``extras['fallback']`` says why."""
     t0 = time.perf_counter()
     start = evaluator.evaluations
     n = evaluator.case.fixture.n_clamps
     lower, upper = evaluator.case.fixture.clamp_bounds(settings.lower_bound_n, settings.upper_bound_ceiling_n)
     oracle = EvaluatorOracle(evaluator)
-    scan = scan_directions(n, lower, upper, 9 if n == 2 else 6 * n)
+    why = ""
+    if start_n is not None and np.all(np.asarray(start_n, float) > 0):
+        d0 = np.asarray(start_n, float) / np.linalg.norm(start_n)
+        search = RaySearch(oracle, lower, upper, settings.tolerance, float(np.linalg.norm(start_n)), progress)
+        search.down_factor = LOCAL_DOWN_FACTOR
+        search.try_direction(d0)
+        search.refine(LOCAL_STEP_RAD, 1e-3)
+        search.polish(settings.tolerance / 4)
+        found = search.best_s * search.best_d if search.best_d is not None else None
+        why = local_fallback_reason(found, start_n, upper)
+        if not why:
+            return _rays_finish(evaluator, oracle, search, start, settings, t0, {"local": True})
+        if progress:
+            progress(f"continuation: {why}; global search")
     search = RaySearch(oracle, lower, upper, settings.tolerance, None, progress)
+    scan = scan_directions(n, lower, upper, 9 if n == 2 else 6 * n)
     for d in scan:
         search.try_direction(d)
     step = 0.5 * (math.atan2(upper[1], lower[0]) - math.atan2(lower[1], upper[0])) / len(scan) if n == 2 else 0.25
     search.refine(step, 1e-3)
     search.polish(settings.tolerance / 4)
+    return _rays_finish(evaluator, oracle, search, start, settings, t0, {"fallback": why} if why else {})
+
+
+def _rays_finish(evaluator, oracle, search, start, settings, t0, extras):
+    n = evaluator.case.fixture.n_clamps
+    upper = evaluator.case.fixture.clamp_bounds(settings.lower_bound_n, settings.upper_bound_ceiling_n)[1]
     f = search.best_s * search.best_d if search.best_d is not None else upper.copy()
     best = oracle.confirm(f)
     hist = np.array(search.history).reshape(len(search.history), n) if search.history else f[None, :]
-    return _finish(evaluator, "rays", best, start, settings.upper_bound_ceiling_n,
-                   list(np.linalg.norm(hist, axis=1)), list(hist), [True] * len(hist) if best.stable
-                   else [False] * len(hist), t0, None)
+    res = _finish(evaluator, "rays", best, start, settings.upper_bound_ceiling_n,
+                  list(np.linalg.norm(hist, axis=1)), list(hist), [True] * len(hist) if best.stable
+                  else [False] * len(hist), t0, None)
+    res.extras.update(extras)
+    return res
 
 
 OPTIMIZERS.register("rays", "deterministic ray search: direction scan, pattern search on the sphere, bisection "
