@@ -12,7 +12,9 @@ import typer
 from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, OutOpt, fail, library_errors, load,
                                   named_forces, writing)
 from clampopt.runs.optimize import parse_pass_range
-from clampopt.runs.schedule import MissingPassesError, MixedInputsError, compact_ranges, run_schedule
+from clampopt.io import results
+from clampopt.runs.schedule import (MissingPassesError, MixedInputsError, compact_ranges, default_steps, ranges_text,
+                                    run_schedule, shop_floor_schedule)
 
 
 def schedule(config: Path = ConfigArg,
@@ -21,8 +23,16 @@ def schedule(config: Path = ConfigArg,
              accept_mixed: bool = typer.Option(False, "--accept-mixed",
                                                help="build the schedule even when the pass results were computed "
                                                     "from different configurations or options"),
+             steps: Optional[int] = typer.Option(None, "--steps", min=0,
+                                                 help="step schedule of at most this many force settings, plus the "
+                                                      "constant forces, each verified at every pass it covers "
+                                                      "(default: one per level; 0: none)"),
+             safety_factor: float = typer.Option(1.0, "--safety-factor",
+                                                 help="factor on the maximum of the answers that a step starts from"),
+             workers: int = typer.Option(2, "--workers", min=1, help="processes verifying the steps"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
-    """Collect the passes' optimize.h5 into the clamping schedule (schedule.h5 and its plot).
+    """Collect the passes' optimize.h5 into the clamping schedule (schedule.h5, schedule.csv
+    and the plot): the per-pass answers, a step schedule and the constant forces, verified.
     Exit 6 when a pass of the range has no result yet, 2 when the results' inputs differ."""
     case = load(config)
     with library_errors():
@@ -37,10 +47,42 @@ def schedule(config: Path = ConfigArg,
         fail(f"{exc}\nrecompute them with `clampopt optimize {config} --pass {pass_} --skip-existing` and the "
              "options of the study (passes whose inputs match are reused), or pass --accept-mixed")
     path = Path(output or run.default_path())
+    n_steps = default_steps(case, passes) if steps is None else steps
+    if n_steps > 0 and bool(run.stable.all()):
+        typer.echo(f"verifying a step schedule of at most {n_steps} steps and the constant forces at every pass "
+                   f"({run.rows[0]['criterion']} criterion, {workers} processes)", err=True)
+        with library_errors():
+            run = shop_floor_schedule(run, n_steps, safety_factor, workers, results.read_schedule_checks(path),
+                                      lambda text: typer.echo(text, err=True))
+    elif n_steps > 0:
+        typer.echo(f"no step schedule: {int((~run.stable).sum())} passes have no stable answer", err=True)
     with writing(path):
         run.write(path)
         if not no_plots:
             run.plot(path)
     for lv, mean_n in run.level_means_n().items():
         typer.echo(f"level {lv:2d}: mean clamp forces " + named_forces(case.fixture.clamp_names, mean_n))
-    typer.echo(f"{run.stable.sum()} of {len(run.rows)} passes stable; wrote {path}")
+    if run.steps is not None:
+        print_shop_floor(run)
+    typer.echo(f"{run.stable.sum()} of {len(run.rows)} passes stable; wrote {path}"
+               + (f" and {path.with_suffix('.csv')}" if run.steps is not None else ""))
+
+
+def print_shop_floor(run) -> None:
+    """The step schedule and the constant forces, with their verification."""
+    names = run.case.fixture.clamp_names
+    n_ok = sum(seg.verified for seg in run.steps)
+    typer.echo(f"step schedule: {len(run.steps)} steps ({n_ok} verified at every pass they cover; safety factor "
+               f"{run.safety_factor:g}):")
+    for i, seg in enumerate(run.steps, 1):
+        typer.echo(f"  step {i:2d}: passes {seg.first_pass:3d}-{seg.last_pass:3d}  "
+                   f"{named_forces(names, seg.clamp_forces_n)}  |F| {seg.norm_n:.0f} N  " + _verdict(seg))
+    c = run.constant
+    typer.echo(f"constant forces for passes {c.first_pass}-{c.last_pass}: {named_forces(names, c.clamp_forces_n)}  "
+               f"|F| {c.norm_n:.0f} N  " + _verdict(c))
+
+
+def _verdict(seg) -> str:
+    if seg.verified:
+        return "holds at every pass" + (f" (raised {seg.raises} x 5 %)" if seg.raises else "")
+    return f"NOT verified: fails at pass {ranges_text(seg.failing_passes)} up to the upper bounds"

@@ -177,20 +177,45 @@ def convergence(path, res, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def schedule(path, pass_index, forces, names, stripes_per_level: int, stable=None, title: str = "") -> Path:
-    """Clamp force against pass with the level boundaries marked: the clamping schedule."""
-    fig, ax = plt.subplots(figsize=(10, 4.2))
+def schedule(path, pass_index, forces, names, level, stable=None, title: str = "", steps=None, constant=None,
+             lower_n=None, upper_n=None) -> Path:
+    """The clamping schedule: each clamp's per-pass answer (thin), the step schedule (thick
+    steps) and the constant forces (dashed), the norm of the answers, the optimiser's bounds
+    (dotted) and the level boundaries (grey)."""
+    pass_index, forces = np.asarray(pass_index), np.asarray(forces, float)
+    fig, ax = plt.subplots(figsize=(11, 4.8))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax.plot(pass_index, np.linalg.norm(forces, axis=1), color="0.35", lw=0.9, label="‖F‖ of the answers")
     for j, name in enumerate(names):
-        ax.step(pass_index, forces[:, j], where="mid", lw=1.2, label=name)
-    if stable is not None and np.any(~stable):
-        ax.plot(pass_index[~stable], forces[~stable].max(axis=1), "rx", label="no stable forces found")
-    for b in range(stripes_per_level, int(pass_index.max()), stripes_per_level):
-        ax.axvline(b + 0.5, color="0.85", lw=0.6, zorder=0)
+        c = colors[j % len(colors)]
+        ax.plot(pass_index, forces[:, j], color=c, lw=0.8, alpha=0.8, label=f"{name}: per-pass answer")
+        if steps is not None:
+            ax.step(pass_index, steps[:, j], where="mid", color=c, lw=2.2, label=f"{name}: step schedule")
+        if constant is not None:
+            ax.axhline(constant[j], color=c, lw=1.2, ls="--", label=f"{name}: constant {constant[j]:.0f} N")
+    top = float(np.nanmax(np.r_[np.linalg.norm(forces, axis=1), [] if constant is None else np.ravel(constant),
+                                [] if steps is None else np.ravel(steps)]))
+    if lower_n is not None:
+        for lo in sorted(set(np.round(np.asarray(lower_n, float), 6))):
+            ax.axhline(lo, color="k", lw=0.9, ls=":", label=f"optimiser lower bound {lo:.0f} N")
+    if upper_n is not None:
+        for hi in sorted(set(np.round(np.asarray(upper_n, float), 6))):
+            if hi <= 1.3 * top:
+                ax.axhline(hi, color="k", lw=0.9, ls="-.", label=f"upper bound {hi:.0f} N")
+    if stable is not None and np.any(~np.asarray(stable)):
+        bad = ~np.asarray(stable)
+        ax.plot(pass_index[bad], forces[bad].max(axis=1), "rx", label="no stable forces found")
+    level = np.asarray(level)
+    for b in pass_index[1:][level[1:] != level[:-1]]:
+        ax.axvline(b - 0.5, color="0.88", lw=0.6, zorder=0)
     ax.set_xlabel("pass (grey lines: level boundaries)")
-    ax.set_ylabel("minimum clamp force (N)")
+    ax.set_ylabel("clamp force (N)")
+    ax.set_xlim(pass_index.min() - 0.5, pass_index.max() + 0.5)
+    ax.set_ylim(0, 1.08 * top)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     ax.set_title(title or "Clamping schedule", fontsize=10)
+    fig.tight_layout()
     return _save(fig, path)
 
 

@@ -369,8 +369,10 @@ def write_certified(g: h5py.Group, cert, check, setup) -> h5py.Group:
     return h
 
 
-def write_schedule(path, case, rows) -> None:
-    """``schedule.h5``: the clamping schedule of every pass (rows: dicts from pass files)."""
+def write_schedule(path, case, rows, run=None) -> None:
+    """``schedule.h5``: the clamping schedule of every pass (rows: dicts from pass files);
+    with ``run`` (a ScheduleRun with steps) also ``/schedule/steps``, ``/schedule/constant``
+    and ``/schedule/checks`` (every verification made, reused by the next run)."""
     with result_file(path, case, "schedule", 0) as f:
         g = f.create_group("schedule")
         put(g, "pass_index", [r["pass_index"] for r in rows], "1")
@@ -388,9 +390,106 @@ def write_schedule(path, case, rows) -> None:
         put(g, "pass_method", [r["method"] for r in rows], "", "search of every pass's answer")
         put(g, "pass_input_digest", [r.get("input_digest", "") for r in rows], "",
             "input digest of every pass's result (configuration, options, result schema)")
+        if run is not None and run.lower_n is not None:
+            put(g, "clamp_lower_bound_n", run.lower_n, "N", "the optimiser's per-clamp lower bound")
+            put(g, "clamp_upper_bound_n", run.upper_n, "N", "the optimiser's per-clamp upper bound")
+        if run is not None and run.steps is not None:
+            _write_segments(g.create_group("steps"), run.steps, run.safety_factor, case,
+                            "step schedule: at most --steps force settings, each verified at every pass it covers")
+            _write_segments(g.create_group("constant"), [run.constant], run.safety_factor, case,
+                            "constant forces for every pass, verified at every pass")
+            put(g, "step_clamp_forces_n", run.step_forces_n(), "N", "(n_pass, n_clamps) the step schedule per pass")
+            c = g.create_group("checks")
+            c.attrs["description"] = "every verification of the step schedule and the constant forces"
+            keys = sorted(run.checks)
+            put(c, "pass_index", [k[0] for k in keys], "1")
+            put(c, "pass_input_digest", [k[1] for k in keys], "")
+            put(c, "clamp_forces_n", np.array([k[2] for k in keys], float).reshape(len(keys), -1), "N")
+            put(c, "holds", np.array([run.checks[k] for k in keys], bool), "",
+                "the criterion of the passes' answers holds (stability at these forces)")
+
+
+def _write_segments(g, segments, safety_factor, case, description) -> None:
+    g.attrs["description"] = description
+    fx = case.fixture
+    forces = np.array([seg.clamp_forces_n for seg in segments])
+    put(g, "first_pass", [seg.first_pass for seg in segments], "1")
+    put(g, "last_pass", [seg.last_pass for seg in segments], "1")
+    put(g, "clamp_forces_n", forces, "N", "(n_steps, n_clamps) forces set for the step")
+    put(g, "max_of_answers_n", np.array([seg.max_of_answers_n for seg in segments]), "N",
+        "componentwise maximum of the passes' answers")
+    put(g, "norm_n", np.linalg.norm(forces, axis=1), "N")
+    put(g, "verified", np.array([seg.verified for seg in segments], bool), "",
+        "the criterion holds at every pass of the step")
+    put(g, "raises", [seg.raises for seg in segments], "1", "times the forces were raised by 5 % to hold")
+    put(g, "failing_passes", ",".join(" ".join(map(str, seg.failing_passes)) for seg in segments), "",
+        "per step (comma-separated): passes that still fail (not verified)")
+    put(g, "safety_factor", float(safety_factor), "1", "on the maximum of the answers")
+    if fx.clamp_piston_area_m2 is not None:
+        put(g, "clamp_pressure_bar", np.array([fx.supply_pressure_bar(f) for f in forces]), "bar",
+            "hydraulic supply pressure (nan: no piston area)")
+
+
+def read_schedule_checks(path) -> dict:
+    """The verifications stored in a schedule.h5 (``{}`` when none or unreadable)."""
+    try:
+        with h5py.File(path, "r") as f:
+            if "schedule/checks" not in f:
+                return {}
+            c = f["schedule/checks"]
+            digests = [d.decode() if isinstance(d, bytes) else str(d) for d in c["pass_input_digest"][()]]
+            forces = c["clamp_forces_n"][()]
+            return {(int(k), d, tuple(np.asarray(fr, float).round(6))): bool(h)
+                    for k, d, fr, h in zip(c["pass_index"][()], digests, forces, c["holds"][()])}
+    except (OSError, KeyError):
+        return {}
+
+
+def read_clamp_bounds(path) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The optimiser's per-clamp bounds from a pass's optimize.h5 (``None`` when absent)."""
+    try:
+        with h5py.File(path, "r") as f:
+            o = f["optimize"]
+            if "clamp_lower_bound_n" not in o:
+                return None, None
+            return o["clamp_lower_bound_n"][()], o["clamp_upper_bound_n"][()]
+    except (OSError, KeyError):
+        return None, None
+
+
+def write_schedule_csv(path, run) -> Path:
+    """``schedule.csv``: pass, level, the per-pass answer, the step schedule and the constant
+    forces per clamp (N), and the supply pressures (bar) where a piston area is configured."""
+    fx = run.case.fixture
+    names = list(fx.clamp_names)
+    pressure = fx.clamp_piston_area_m2 is not None and bool(np.any(np.isfinite(fx.clamp_piston_area_m2)))
+    head = (["pass", "level"] + [f"{n}_answer_n" for n in names] + [f"{n}_step_n" for n in names]
+            + [f"{n}_constant_n" for n in names] + ["step", "step_verified"])
+    if pressure:
+        head += [f"{n}_step_bar" for n in names] + [f"{n}_constant_bar" for n in names]
+    step_f = run.step_forces_n()
+    step_no = np.zeros(len(run.rows), int)
+    step_ok = np.zeros(len(run.rows), bool)
+    for i, seg in enumerate(run.steps):
+        sel = (run.pass_index >= seg.first_pass) & (run.pass_index <= seg.last_pass)
+        step_no[sel], step_ok[sel] = i + 1, seg.verified
+    const = run.constant.clamp_forces_n
+    lines = [",".join(head)]
+    for i, r in enumerate(run.rows):
+        vals = ([str(r["pass_index"]), str(r["level"])] + [f"{v:.0f}" for v in r["clamp_forces_n"]]
+                + [f"{v:.0f}" for v in step_f[i]] + [f"{v:.0f}" for v in const]
+                + [str(step_no[i]), str(bool(step_ok[i]))])
+        if pressure:
+            vals += ([f"{v:.1f}" for v in fx.supply_pressure_bar(step_f[i])]
+                     + [f"{v:.1f}" for v in fx.supply_pressure_bar(const)])
+        lines.append(",".join(vals))
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text("\n".join(lines) + "\n")
+    return Path(path)
 
 
 def read_pass_summary(path) -> dict:
+
     """The schedule's row of one pass from its optimize.h5 (deterministic content only)."""
     with h5py.File(path, "r") as f:
         o, s = f["optimize"], f["stability"]

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from clampopt.io import plots, results
 from clampopt.model.case import Case
-from clampopt.runs._common import plot_base
+from clampopt.runs._common import OptionError, plot_base
+from clampopt.study import steps as steps_mod
 
 
 def ranges_text(passes) -> str:
@@ -51,11 +52,19 @@ class MixedInputsError(ValueError):
 
 @dataclass(frozen=True)
 class ScheduleRun:
-    """One row per pass: the optimum read back from its result file."""
+    """One row per pass: the optimum read back from its result file; with ``steps`` the step
+    schedule and the constant forces, each verified at every pass it covers
+    (:mod:`clampopt.study.steps`)."""
 
     case: Case
     rows: list[dict]  # results.read_pass_summary rows, with 'level'
     results_dir: Path | None = None
+    steps: list | None = None  # list[Segment]
+    constant: object | None = None  # Segment over every pass
+    safety_factor: float = 1.0
+    lower_n: np.ndarray | None = None  # per-clamp bounds of the optimiser (first pass's file)
+    upper_n: np.ndarray | None = None
+    checks: dict | None = None  # (pass, forces) -> holds: every verification made
 
     @property
     def pass_index(self) -> np.ndarray:
@@ -83,18 +92,93 @@ class ScheduleRun:
     def default_path(self, results_dir: str | Path | None = None) -> Path:
         return results.study_dir(self.case, results_dir or self.results_dir) / "schedule.h5"
 
+    @property
+    def level(self) -> np.ndarray:
+        return np.array([r["level"] for r in self.rows])
+
+    def step_forces_n(self) -> np.ndarray | None:
+        """(n_pass, n_clamps): the step schedule's forces at each pass."""
+        return None if self.steps is None else steps_mod.forces_per_pass(self.steps, self.pass_index)
+
     def write(self, path: str | Path) -> Path:
-        results.write_schedule(path, self.case, self.rows)
+        """``schedule.h5`` and, with a step schedule, ``schedule.csv`` next to it."""
+        results.write_schedule(path, self.case, self.rows, self)
+        if self.steps is not None:
+            results.write_schedule_csv(Path(path).with_suffix(".csv"), self)
         return Path(path)
 
     def plot(self, path: str | Path) -> list[Path]:
-        """``schedule.png``: clamp forces against pass, level boundaries marked."""
+        """``schedule.png``: per-pass answers, step schedule, constant forces and bounds."""
         case, first = self.case, self.rows[0]
         out = plot_base(path, "schedule.h5").with_suffix(".png")
+        steps_txt = f", {len(self.steps)} steps" if self.steps is not None else ""
         return [plots.schedule(out, self.pass_index, self.clamp_forces_n, case.fixture.clamp_names,
-                               case.workpiece.tool_path.n_stripes, self.stable,
-                               title=f"{case.stem}: minimum clamp forces pass by pass ({first['method']}, "
-                                     f"{first['criterion']} criterion)")]
+                               self.level, self.stable, steps=self.step_forces_n(),
+                               constant=None if self.constant is None else self.constant.clamp_forces_n,
+                               lower_n=self.lower_n, upper_n=self.upper_n,
+                               title=f"{case.stem}: clamp forces pass by pass ({first['method']}, "
+                                     f"{first['criterion']} criterion{steps_txt})")]
+
+
+def default_steps(case: Case, passes: list[int]) -> int:
+    """One step per level of the passes given (``--steps`` default)."""
+    tp = case.workpiece.tool_path
+    return len({tp.level_and_stripe(k)[0] for k in passes})
+
+
+def shop_floor_schedule(run: ScheduleRun, max_steps: int, safety_factor: float = 1.0, workers: int = 1,
+                        cache: dict | None = None, progress=None) -> ScheduleRun:
+    """``run`` with the step schedule of at most ``max_steps`` steps and the constant forces,
+    each verified under the criterion of the passes' answers at every pass it covers
+    (:mod:`clampopt.study.steps`). ``cache``: earlier verifications ``{(pass, digest,
+    forces): holds}`` (a previous schedule.h5 of the same passes); ``workers``: processes."""
+    if not 0.5 <= safety_factor <= 10:
+        raise OptionError(f"--safety-factor {safety_factor:g}: allowed 0.5 to 10")
+    if max_steps < 1:
+        raise OptionError(f"--steps {max_steps}: at least 1")
+    criterion = run.rows[0]["criterion"]
+    digest = {r["pass_index"]: r.get("input_digest", "") for r in run.rows}
+    checks = dict(cache or {})
+    upper = run.upper_n if run.upper_n is not None else np.full(run.case.fixture.n_clamps, np.inf)
+
+    def holds(tasks):
+        keys = [(int(k), digest[int(k)], tuple(np.asarray(f, float).round(6))) for k, f in tasks]
+        todo = [(k, np.asarray(f, float)) for (k, f), key in zip(tasks, keys) if key not in checks]
+        for (k, f), ok in zip(todo, _check_passes(run.case, criterion, todo, workers)):
+            checks[(int(k), digest[int(k)], tuple(f.round(6)))] = ok
+        return [checks[key] for key in keys]
+
+    segs = steps_mod.segments_of(run.pass_index, run.clamp_forces_n, run.level, max_steps, safety_factor)
+    const = steps_mod.segments_of(run.pass_index, run.clamp_forces_n, run.level, 1, safety_factor)
+    verified = steps_mod.verify(segs + const, holds, upper, progress)
+    return replace(run, steps=verified[:-1], constant=verified[-1], safety_factor=safety_factor, checks=checks)
+
+
+_CHECK_CASE: Case | None = None
+
+
+def _check_one(task) -> bool:
+    from clampopt.model.statics import StaticInfeasibleError
+    from clampopt.runs.stability import run_stability
+
+    k, forces, criterion = task
+    try:
+        return bool(run_stability(_CHECK_CASE, int(k), forces, criterion).stable)
+    except StaticInfeasibleError:
+        return False
+
+
+def _check_passes(case: Case, criterion: str, tasks, workers: int) -> list[bool]:
+    """``stability`` (the criterion in force) at each (pass, forces), in ``workers`` processes."""
+    global _CHECK_CASE
+    _CHECK_CASE = case
+    jobs = [(k, f, criterion) for k, f in tasks]
+    if workers <= 1 or len(jobs) < 4:
+        return [_check_one(j) for j in jobs]
+    import multiprocessing as mp
+
+    with mp.get_context("fork").Pool(workers) as pool:
+        return list(pool.map(_check_one, jobs, chunksize=max(1, len(jobs) // (8 * workers))))
 
 
 def run_schedule(case: Case, results_dir: str | Path | None = None, passes: list[int] | None = None,
@@ -123,7 +207,8 @@ def run_schedule(case: Case, results_dir: str | Path | None = None, passes: list
         groups = mixed_groups(case, inputs)
         if groups:
             raise MixedInputsError(groups)
-    return ScheduleRun(case, rows, results.results_root(results_dir))
+    lower, upper = results.read_clamp_bounds(results.default_path(case, passes[0], "optimize", results_dir))
+    return ScheduleRun(case, rows, results.results_root(results_dir), lower_n=lower, upper_n=upper)
 
 
 def mixed_groups(case: Case, inputs: dict[int, dict]) -> list[tuple[str, list[int]]]:

@@ -1,0 +1,148 @@
+"""A clamping schedule the shop floor can set (docs/model.md Section 8.6): a step schedule
+with at most K force settings, and the constant forces that hold for every pass.
+
+* **Steps.** The passes are cut into at most ``K`` consecutive segments; a segment's forces
+  start from the componentwise maximum of its passes' answers (times a safety factor),
+  rounded up to whole newtons. The cut minimises the clamping a job applies,
+  ``sum over segments of (passes in it) x ||F_segment||``, by dynamic programming
+  (:func:`plan_segments`). Segment boundaries fall on level boundaries (a change of
+  depth, where the machine pauses anyway) while ``K`` does not exceed the number of levels,
+  else anywhere.
+* **Verification.** The criteria are not monotone in the forces (more force on one clamp
+  can unload a locator), so the maximum of answers that each hold is not assumed to hold:
+  every segment's forces are checked under the criterion in force at every pass the
+  segment covers (:func:`verify`); where a pass fails, the segment's forces are raised by
+  ``RAISE_FACTOR`` and all its passes checked again, up to the per-clamp upper bounds.
+  A segment that still fails is reported as not verified, with its failing passes.
+* **Constant forces**: the same with one segment over every pass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+import numpy as np
+
+RAISE_FACTOR = 1.05
+"""Raise of a segment's forces after a failing pass (then every pass of it is checked again)."""
+MAX_RAISES = 40
+"""Raises at most (1.05^40 = 7.0); the per-clamp upper bounds stop it earlier."""
+
+
+@dataclass
+class Segment:
+    """Passes ``first_pass..last_pass`` (inclusive) set to ``clamp_forces_n``."""
+
+    first_pass: int
+    last_pass: int
+    clamp_forces_n: np.ndarray
+    max_of_answers_n: np.ndarray  # componentwise maximum of the passes' answers
+    verified: bool = False
+    raises: int = 0  # times the forces were raised by RAISE_FACTOR
+    failing_passes: list[int] = field(default_factory=list)  # after the last raise (not verified)
+
+    @property
+    def passes(self) -> range:
+        return range(self.first_pass, self.last_pass + 1)
+
+    @property
+    def norm_n(self) -> float:
+        return float(np.linalg.norm(self.clamp_forces_n))
+
+
+def _block_starts(level: np.ndarray, max_steps: int) -> np.ndarray:
+    """Indices where a segment may start: level starts while ``max_steps`` <= levels, else every pass."""
+    starts = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
+    return starts if max_steps <= len(starts) else np.arange(len(level))
+
+
+def plan_segments(forces_n: np.ndarray, level: np.ndarray, max_steps: int) -> list[tuple[int, int]]:
+    """At most ``max_steps`` consecutive segments ``(i0, i1)`` (row indices, ``i1`` exclusive)
+    minimising ``sum (i1 - i0) ||max_{i0 <= i < i1} F_i||`` (module docstring)."""
+    f = np.asarray(forces_n, float)
+    n = len(f)
+    if max_steps < 1:
+        raise ValueError(f"the step schedule needs at least one step (given {max_steps})")
+    starts = _block_starts(np.asarray(level), max_steps)
+    bounds = np.r_[starts, n]
+    m = len(starts)
+    # cost[a, b]: segment from block a to block b (exclusive), a < b
+    cost = np.full((m + 1, m + 1), np.inf)
+    for a in range(m):
+        running = np.zeros(f.shape[1])
+        for b in range(a + 1, m + 1):
+            running = np.maximum(running, f[bounds[b - 1]:bounds[b]].max(axis=0))
+            cost[a, b] = (bounds[b] - bounds[a]) * np.linalg.norm(running)
+    k_max = min(max_steps, m)
+    best = np.full((k_max + 1, m + 1), np.inf)  # best[k, b]: blocks 0..b in k segments
+    arg = np.zeros((k_max + 1, m + 1), int)
+    best[0, 0] = 0.0
+    for k in range(1, k_max + 1):
+        for b in range(1, m + 1):
+            c = best[k - 1, :b] + cost[:b, b]
+            a = int(np.argmin(c))
+            best[k, b], arg[k, b] = c[a], a
+    k = int(np.argmin(best[1:, m])) + 1  # fewer segments when they cost no more
+    out, b = [], m
+    while k > 0:
+        a = arg[k, b]
+        out.append((int(bounds[a]), int(bounds[b])))
+        b, k = a, k - 1
+    return out[::-1]
+
+
+def segments_of(pass_index, forces_n, level, max_steps: int, safety_factor: float = 1.0) -> list[Segment]:
+    """The step schedule before verification: each segment at ``safety_factor`` times the
+    maximum of its passes' answers, rounded up to whole newtons."""
+    p, f = np.asarray(pass_index), np.asarray(forces_n, float)
+    out = []
+    for i0, i1 in plan_segments(f, level, max_steps):
+        top = f[i0:i1].max(axis=0)
+        out.append(Segment(int(p[i0]), int(p[i1 - 1]), np.ceil(np.round(safety_factor * top, 6)), top))
+    return out
+
+
+Holds = Callable[[list[tuple[int, np.ndarray]]], list[bool]]
+"""``holds([(pass, forces), ...]) -> [bool, ...]``: the criterion at each pass (may run in parallel)."""
+
+
+def verify(segments: Iterable[Segment], holds: Holds, upper_n: np.ndarray,
+           progress: Callable[[str], None] | None = None) -> list[Segment]:
+    """Check every segment at every pass it covers; raise the failing ones (module docstring).
+    All pending checks of a round go to ``holds`` in one call."""
+    segs = list(segments)
+    pending = list(range(len(segs)))
+    upper = np.asarray(upper_n, float)
+    for _round in range(MAX_RAISES + 1):
+        if not pending:
+            break
+        tasks = [(k, segs[s].clamp_forces_n) for s in pending for k in segs[s].passes]
+        ok = iter(holds(tasks))
+        still = []
+        for s in pending:
+            seg = segs[s]
+            failing = [k for k in seg.passes if not next(ok)]
+            seg.failing_passes = failing
+            if not failing:
+                seg.verified = True
+                continue
+            raised = np.minimum(np.ceil(seg.clamp_forces_n * RAISE_FACTOR), upper)
+            if np.all(raised <= seg.clamp_forces_n):  # at the upper bounds: cannot raise further
+                continue
+            if progress:
+                progress(f"passes {seg.first_pass}-{seg.last_pass}: fails at pass {failing[0]} "
+                         f"({len(failing)} of {len(seg.passes)}); forces raised by {RAISE_FACTOR:g}")
+            seg.clamp_forces_n, seg.raises = raised, seg.raises + 1
+            still.append(s)
+        pending = still
+    return segs
+
+
+def forces_per_pass(segments: list[Segment], pass_index) -> np.ndarray:
+    """(n_pass, n_clamps): the segment's forces at each pass."""
+    p = np.asarray(pass_index)
+    out = np.full((len(p), len(segments[0].clamp_forces_n)), np.nan)
+    for seg in segments:
+        out[(p >= seg.first_pass) & (p <= seg.last_pass)] = seg.clamp_forces_n
+    return out
