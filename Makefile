@@ -16,8 +16,11 @@ STUDY_DIR := $(RESULTS)/$(STEM)
 # which reuses a pass only when its stored input digest (config content, options, result
 # schema) matches and recomputes the others, so no CHUNK or range can mark a pass done that
 # was not computed, and an edited config or OPTIMIZE_ARGS recomputes what it changes.
+# Continuation (optimizer.global_search_every, 16 in the examples): a chunk that starts on an
+# anchor pass (1, 17, 33, ...) needs nothing from the chunk before it; any other CHUNK gives the
+# same answers but a chunk then first recomputes (or reads) the passes back to its anchor.
 PASSES ?= all
-CHUNK ?= 30
+CHUNK ?= 32
 ifdef N_PASSES
 $(error N_PASSES is gone: the pass count comes from the config; use PASSES=A-B for a partial study)
 endif

@@ -41,11 +41,13 @@ fixture:
   contact_yield: report              # P_y = S_y pi a^2 = 157 kN for these pads (docs/model.md Section 2)
   min_locator_force_n: 0             # P_min of the restraint check (docs/model.md Section 7)
   # (*) Actuators, not from the paper: hydraulic clamps (F = p A) on a common workholding supply
-  # of at most 350 bar (5000 psi, the standard rating of industrial workholding hydraulics).
-  #   C1, C2 side clamps: block cylinders, piston 25 mm (A = 4.91 cm^2): 50-350 bar -> 2.5-17.2 kN
-  #   C3, C4 swing clamps on the top face, piston 25 mm, arm ratio ~0.6: 50-350 bar -> 1.5-10.3 kN
-  # The optimiser's common bounds (optimizer.lower_bound_n .. upper_bound_ceiling_n) cover
-  # 1.0-17.2 kN; per-clamp limits (min_force_n / max_force_n) are not in this schema yet.
+  # of 50-350 bar (350 bar = 5000 psi, the standard rating of industrial workholding hydraulics;
+  # below ~50 bar a pressure-reduced circuit no longer holds its setting reliably).
+  #   C1, C2 side clamps: block cylinders, piston 25 mm (A = 490.9 mm^2): 50-350 bar -> 2455-17181 N
+  #   C3, C4 swing clamps on the top face, piston 25 mm, arm ratio 0.6 (clamping force = 0.6 p A,
+  #   so the effective area is 294.5 mm^2): 50-350 bar -> 1473-10308 N
+  # Each clamp's min_force_n / max_force_n replace the optimiser's common bounds for it;
+  # piston_area_mm2 makes the results give the supply pressure (bar) per clamp.
   clamp_forces_n: [6830, 4330, 2000, 2000]   # nominal: the paper's first-pass side forces, 2 kN on the top
   # Normals are derived from the face when omitted. workpiece_stiffness_n_per_m is the
   # workpiece local stiffness k_w (x_i, y_i, z_i), in series (*: the value calibrated for
@@ -57,12 +59,16 @@ fixture:
     - {name: L4, kind: locator, position_mm: [-100, -150,  -50], element: rest_pad, workpiece_stiffness_n_per_m: 5.9e7}
     - {name: L5, kind: locator, position_mm: [ 100, -150,  -50], element: rest_pad, workpiece_stiffness_n_per_m: 5.9e7}
     - {name: L6, kind: locator, position_mm: [-150,    0,  -50], element: rest_pad, workpiece_stiffness_n_per_m: 5.9e7}
-    - {name: C1, kind: clamp,   position_mm: [   0,  150,  -50], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7}
-    - {name: C2, kind: clamp,   position_mm: [ 150,    0,  -50], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7}
+    - {name: C1, kind: clamp,   position_mm: [   0,  150,  -50], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7,
+       min_force_n: 2455, max_force_n: 17181, piston_area_mm2: 490.9}
+    - {name: C2, kind: clamp,   position_mm: [ 150,    0,  -50], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7,
+       min_force_n: 2455, max_force_n: 17181, piston_area_mm2: 490.9}
     # (*) top clamps pressing toward the base locators, on the top face outside the pocket
     # (pocket x, y in [-100, 100] mm; 25 mm of rim left either side of the clamp's pad)
-    - {name: C3, kind: clamp,   position_mm: [-125,    0,  150], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7}
-    - {name: C4, kind: clamp,   position_mm: [ 125,    0,  150], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7}
+    - {name: C3, kind: clamp,   position_mm: [-125,    0,  150], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7,
+       min_force_n: 1473, max_force_n: 10308, piston_area_mm2: 294.5}
+    - {name: C4, kind: clamp,   position_mm: [ 125,    0,  150], element: clamp_pad, workpiece_stiffness_n_per_m: 5.9e7,
+       min_force_n: 1473, max_force_n: 10308, piston_area_mm2: 294.5}
 
 gravity: true                        # the paper leaves gravity out; without it the base locators carry nothing (docs/model.md Section 3)
 

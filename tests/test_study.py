@@ -280,9 +280,25 @@ def test_snakemake_and_make_give_the_same_schedule(tmp_path):
     schedules = []
     for name in ("m", "s"):
         with h5py.File(tmp_path / name / "results" / "study" / "schedule.h5") as f:
-            schedules.append({k: f["schedule"][k][()] for k in f["schedule"]})
+            data = {}
+            f["schedule"].visititems(lambda k, v: data.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+            schedules.append(data)
     assert schedules[0].keys() == schedules[1].keys()
     for key in schedules[0]:
         assert np.array_equal(schedules[0][key], schedules[1][key]), key
     again = subprocess.run(cmd, check=True, capture_output=True, text=True)
     assert "Nothing to be done" in again.stdout + again.stderr
+
+
+@pytest.mark.parametrize("config", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_info_describes_every_example_config(config, capsys):
+    """Every example's elements by their own law's fields (a flat pad has no tip radius) and
+    its clamps' actuator ranges."""
+    assert main(["info", str(config), "--no-settings"]) == 0
+    out = capsys.readouterr().out
+    d = yaml.safe_load(config.read_text())
+    for c in d["fixture"]["contacts"]:
+        law = d["fixture"]["elements"][c["element"]].get("law", "spherical-tip")
+        assert f"{c['element']} ({law}:" in out
+        if "min_force_n" in c:
+            assert f"actuator {c['min_force_n']:g}-{c['max_force_n']:g} N" in out

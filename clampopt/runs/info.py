@@ -70,13 +70,32 @@ class InfoRun:
         for c in spec.contacts:
             mu = c.friction_coefficient if c.friction_coefficient is not None else spec.friction_coefficient
             el = spec.elements[c.element]
-            rows.append((c.name, c.kind, f"{c.element} (tip R {el.tip_radius_mm:g} mm, body R {el.body_radius_mm:g} "
-                                         f"x {el.length_mm:g} mm)",
+            rows.append((c.name, c.kind, f"{c.element} ({element_text(el)}){actuator_text(c)}",
                          "(" + ", ".join(f"{v:g}" for v in c.position_mm) + ")", f"{mu:g}"))
         return rows
 
     def settings(self) -> list[Setting]:
         return settings(self.case.spec)
+
+
+FIELD_WORDS = {"tip_radius_mm": "tip R {} mm", "pad_radius_mm": "pad a {} mm", "body_radius_mm": "body R {} mm",
+               "length_mm": "L {} mm", "normal_stiffness_n_per_m": "k_n {} N/m",
+               "tangential_stiffness_n_per_m": "k_t {} N/m", "rated_load_n": "rated {} N"}
+
+
+def element_text(el) -> str:
+    """'spherical-tip: tip R 19.8 mm, body R 20 mm, L 30 mm': an element by its law's fields."""
+    fields = el.law_fields()
+    return f"{el.law}: " + ", ".join(FIELD_WORDS.get(k, k + " {}").format(f"{v:g}") for k, v in fields.items())
+
+
+def actuator_text(c) -> str:
+    """', actuator 2455-17181 N, piston 490.9 mm2' for a clamp with an actuator range."""
+    if c.kind != "clamp" or (c.min_force_n is None and c.max_force_n is None):
+        return ""
+    lo = f"{c.min_force_n:g}" if c.min_force_n is not None else "lower_bound_n"
+    hi = f"{c.max_force_n:g}" if c.max_force_n is not None else "ceiling"
+    return f", actuator {lo}-{hi} N" + (f", piston {c.piston_area_mm2:g} mm2" if c.piston_area_mm2 else "")
 
 
 def run_info(case: Case) -> InfoRun:
