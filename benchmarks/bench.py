@@ -122,6 +122,16 @@ def bench_certified(case) -> None:
             c = run.certified
             print(f"  certified pass {k:3d} (fast start {method:4s}): {wall:6.2f} s in all, search {c.wall_time_s:5.2f} s, "
                   f"{c.simulations} integrations, |F| {c.norm_n:.1f} N (fast optimum {run.linear.norm_n:.1f} N)")
+    from clampopt.runs.optimize import PassAnswer
+
+    for crit in ("nonlinear", "liftoff-restraint"):
+        opts = optimize_options(case, "rays", crit)
+        start = PassAnswer.of(run_optimize(case, 1, opts))
+        t0 = time.perf_counter()
+        run = run_optimize(case, 2, opts, start=start)
+        print(f"  continued pass 2 from pass 1's answer ({crit:17s}): {time.perf_counter() - t0:6.2f} s, "
+              f"{run.result.evaluations} {'integrations' if crit == 'nonlinear' else 'evaluations'}, "
+              f"mode {run.continuation.mode}")
 
 
 def bench_chatter_and_nonlinear(case) -> None:
@@ -207,7 +217,9 @@ def bench_restraint() -> None:
 
 
 def bench_study() -> None:
-    """The whole study with make -j2, into a scratch results folder."""
+    """The whole study with ``make -j2``, into a scratch results folder: the certified study
+    (the example's criterion) and the fast-criterion study (``--criterion liftoff-restraint``),
+    both with continuation (method rays); the schedule step (steps verified) timed apart."""
     import shutil
     import subprocess
     import tempfile
@@ -215,10 +227,21 @@ def bench_study() -> None:
     scratch = Path(tempfile.mkdtemp(prefix="clampopt-study-"))
     cfg = scratch / "pocket_bench.yaml"
     shutil.copy(ROOT / "configs" / "pocket.yaml", cfg)
-    t0 = time.perf_counter()
-    subprocess.run(["make", "-C", str(ROOT), "-j2", "all-passes", f"CONFIG={cfg}"], check=True)
-    print(f"make -j2 all-passes (480 passes): {time.perf_counter() - t0:.0f} s")
-    shutil.rmtree(ROOT / "results" / "pocket_bench", ignore_errors=True)
+    bin_dir = Path(sys.executable).parent
+    for label, args in (("certified (nonlinear)", []),
+                        ("fast criterion (liftoff-restraint)", ["OPTIMIZE_ARGS=--criterion liftoff-restraint"])):
+        results = scratch / ("results-" + label.split()[0])
+        t0 = time.perf_counter()
+        subprocess.run(["make", "-C", str(ROOT), "-j2", "all-passes", f"CONFIG={cfg}", f"RESULTS={results}",
+                        "VENV_DEP=", f"BIN={bin_dir}", "SCHEDULE_ARGS=--steps 0", *args], check=True,
+                       stdout=subprocess.DEVNULL)
+        study = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        subprocess.run([str(bin_dir / "clampopt"), "schedule", str(cfg), "--no-plots"], check=True,
+                       stdout=subprocess.DEVNULL, env={**__import__("os").environ, "CLAMPOPT_RESULTS_DIR": str(results)})
+        steps = time.perf_counter() - t0
+        print(f"make -j2 all-passes, 480 passes, {label}: {study:.0f} s; schedule with the verified step "
+              f"schedule and constant forces: {steps:.0f} s")
     shutil.rmtree(scratch, ignore_errors=True)
 
 
@@ -236,7 +259,7 @@ def main() -> None:
     bench_stability_and_optimize(case)
     bench_restraint()
     bench_chatter_and_nonlinear(case)
-    print("(the 480-pass study: `make bench-study`, about 20 minutes)")
+    print("(the 480-pass studies: `make bench-study`, about 10 minutes)")
 
 
 if __name__ == "__main__":
