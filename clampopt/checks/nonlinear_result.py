@@ -111,3 +111,14 @@ class NonlinearPassResult:
     @property
     def stable(self) -> bool:
         return bool(np.all(self.stable_at))
+
+    def worst(self) -> int:
+        """Index (into ``positions``/``results``) of the position that fails hardest, the one
+        every plot and table quotes: failing before holding, then the lowest normal force
+        left at any contact relative to its static preload (0: separated), then the largest
+        drift per revolution."""
+        p_static = np.stack([r.static_normal_force_n for r in self.results])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            margin = np.where(p_static > 0, self.min_normal_force_n / p_static, 0.0).min(axis=1)
+        drift = np.array([r.max_drift_per_rev_m for r in self.results])
+        return int(np.lexsort((-drift, margin, self.stable_at))[0])

@@ -68,6 +68,8 @@ class Margins:
     chatter_stable: bool | None = None  # None: not checked (the optimiser's inner loop)
     statically_feasible: bool = True  # False: no static equilibrium (nothing else computed)
     yield_enforced: bool = False  # contact_yield: enforce: P / P_y <= 1 decides with the criterion
+    liftoff_ratio_along_pass: np.ndarray | None = field(default=None, repr=False)  # (n_pos, n_c) max d_z/delta_z
+    slip_ratio_along_pass: np.ndarray | None = field(default=None, repr=False)  # (n_pos, n_c) max |Q|/(mu P)
 
 
 def _restraint_instants(setup: PassSetup, acc, instants):
@@ -248,7 +250,8 @@ class PassEvaluator:
             min_normal_force_n=slip.min_normal_force_n, stable=v.stable, limiting_check=v.limiting_check,
             limiting_contact=v.limiting_contact, violation=v.violation, utilization=v.utilization,
             names=fx.names, chatter_spectral_radius=chatter_rho, chatter_stable=chatter_ok,
-            yield_enforced=fx.enforce_yield)
+            yield_enforced=fx.enforce_yield, liftoff_ratio_along_pass=lift.ratio_along_pass,
+            slip_ratio_along_pass=slip.ratio_along_pass if np.any(np.isfinite(slip.ratio)) else None)
 
     def rank_key(self, margins: Margins):
         """The criterion's lexicographic ordering key (:meth:`Criterion.rank_key`)."""

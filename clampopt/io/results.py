@@ -306,6 +306,13 @@ def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h
     put(g, "restraint_worst_tool_position_m", setup.tool_position_m[margins.restraint_position_index], "m")
     put(g, "restraint_along_pass", margins.restraint_along_pass, "1", "load factor at each sampled position")
     put(g, "tool_position_m", setup.tool_position_m, "m")
+    put(g, "front_m", setup.fronts_m, "m", "cut-front coordinate along the feed axis at each sampled position")
+    if margins.liftoff_ratio_along_pass is not None:
+        put(g, "liftoff_ratio_along_pass", margins.liftoff_ratio_along_pass, "1",
+            "(n_pos, n_c) max d_z / delta_z at each sampled position")
+    if margins.slip_ratio_along_pass is not None:
+        put(g, "slip_ratio_along_pass", margins.slip_ratio_along_pass, "1",
+            "(n_pos, n_c) max |Q| / (mu P) at each sampled position")
     put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
     put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
     if margins.chatter_stable is not None:
@@ -388,6 +395,9 @@ def write_schedule(path, case, rows) -> None:
         put(g, "pass_method", [r["method"] for r in rows], "", "search of every pass's answer")
         put(g, "pass_input_digest", [r.get("input_digest", "") for r in rows], "",
             "input digest of every pass's result (configuration, options, result schema)")
+        for key in ("clamp_lower_bound_n", "clamp_upper_bound_n"):
+            if rows and key in rows[0]:
+                put(g, key, rows[0][key], "N", "per-clamp bound the first pass was searched in")
 
 
 def read_pass_summary(path) -> dict:
@@ -404,6 +414,7 @@ def read_pass_summary(path) -> dict:
             "evaluations": int(o["evaluations"][()]),
             "limiting_contact": s["limiting_contact"][()].decode(),
             "limiting_check": s["limiting_check"][()].decode(),
+            **{key: o[key][()] for key in ("clamp_lower_bound_n", "clamp_upper_bound_n") if key in o},
         }
 
 

@@ -78,3 +78,41 @@ def plot_base(path: str | Path, default_name: str) -> Path:
 def forces_text(forces, fmt: str = ".0f") -> str:
     """``'6830, 4330'`` for plot titles."""
     return ", ".join(f"{v:{fmt}}" for v in forces)
+
+
+#: limiting "contacts" that are not contacts: the verdict names the check alone
+NOT_A_CONTACT = ("restraint", "workpiece", "cutter-workpiece", "static equilibrium")
+CHECK_WORDS = {"slip": "local slip"}  # how a deciding check reads in a verdict line
+
+
+def limiting_text(check: str, contact: str) -> str:
+    """'lift-off at L2', 'restraint (whole fixture)', 'nonlinear drift (workpiece)'."""
+    check = CHECK_WORDS.get(check, check)
+    if contact == "restraint":
+        return f"{check} (the fixture as a whole)"
+    if contact in NOT_A_CONTACT:
+        return f"{check} ({contact})"
+    return f"{check} at {contact}"
+
+
+def verdict_text(margins) -> str:
+    """'STABLE (nonlinear criterion); limiting: nonlinear separation margin at L2, utilisation
+    0.999': the verdict in words, for tables and plot titles."""
+    word = "STABLE" if margins.stable else "UNSTABLE"
+    return (f"{word} ({margins.criterion} criterion); limiting: "
+            f"{limiting_text(margins.limiting_check, margins.limiting_contact)}, utilisation {margins.utilization:.3f}")
+
+
+def headline(case: Case, pass_index: int | None, what: str, clamp_forces_n=None, criterion: str | None = None) -> str:
+    """Plot title: 'pocket, pass 1 (level 1, stripe 1): <what>; clamps C1 6830 N, C2 4330 N;
+    nonlinear criterion'."""
+    parts = [case.stem]
+    if pass_index:
+        level, stripe = case.workpiece.tool_path.level_and_stripe(pass_index)
+        parts[0] += f", pass {pass_index} (level {level}, stripe {stripe})"
+    text = f"{parts[0]}: {what}"
+    if clamp_forces_n is not None:
+        text += "; clamps " + ", ".join(f"{n} {f:.0f} N" for n, f in zip(case.fixture.clamp_names, clamp_forces_n))
+    if criterion:
+        text += f"; {criterion} criterion"
+    return text

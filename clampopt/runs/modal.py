@@ -16,7 +16,7 @@ from clampopt.io import plots, results
 from clampopt.io.plausible import MAX_MODES
 from clampopt.model.case import Case
 from clampopt.model.modal import ModalResult, ModalSweep, fe_workpiece_stiffness, flexible_modal, rigid_modal, rigid_sweep
-from clampopt.runs._common import OptionError, clamp_forces, forces_text, plot_base, resolve_pass, workpiece_model
+from clampopt.runs._common import OptionError, clamp_forces, headline, plot_base, resolve_pass, workpiece_model
 
 WORKPIECE_STIFFNESS = ("config", "fe", "none")
 
@@ -65,14 +65,16 @@ class ModalRun:
         """``<stem>_participation.png``; with the sweep also ``<stem>.png`` (modes against pass)."""
         case = self.case
         base = plot_base(path, self.default_path().name)
-        out = [plots.participation(base.with_name(base.stem + "_participation.png"), case.fixture.names,
-                                   self.result.modes, title=f"{case.stem}: contact participation, {self.label}")]
-        if self.sweep is not None:
-            out.append(plots.modal_sweep(base.with_suffix(".png"), self.sweep, case.cutting.tooth_frequency_hz,
-                                         case.workpiece.tool_path.n_stripes,
-                                         title=f"{case.stem}: fixture modes against pass (rigid, clamps "
-                                               f"{forces_text(self.clamp_forces_n)} N)"))
-        return out
+        if self.sweep is not None:  # the sweep's figure; pass 1's participation is modal.h5's of pass 1
+            sw = self.sweep
+            return [plots.modal_sweep(base.with_suffix(".png"), sw.pass_index, sw.frequencies_hz,
+                                      case.cutting.tooth_frequency_hz, case.workpiece.tool_path.n_stripes,
+                                      headline(case, None, "rigid fixture modes against pass", self.clamp_forces_n))]
+        modes = self.result.modes
+        return [plots.participation(base.with_name(base.stem + "_participation.png"), case.fixture.names,
+                                    modes.frequencies_hz, modes.contact_participation,
+                                    headline(case, self.pass_index, f"contact participation per mode ({self.model} "
+                                             "model)", self.clamp_forces_n), self.model)]
 
 
 def run_modal(case: Case, pass_index: int | str = 1, clamp_forces_n=None, modes: int | None = None,

@@ -20,8 +20,8 @@ from clampopt.io import plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA, OPTIMIZERS
-from clampopt.runs._common import OptionError, choice, plot_base, require_rigid, resolve_pass
-from clampopt.runs.stability import criterion_name
+from clampopt.runs._common import OptionError, choice, headline, plot_base, require_rigid, resolve_pass
+from clampopt.runs.stability import criterion_name, plot_checks
 from clampopt.study.certify import CertifiedResult, certify
 from clampopt.study.optimize import OptimizeResult, Settings, optimize
 
@@ -149,14 +149,23 @@ class OptimizeRun:
                     "contact_yield: enforce (P / P_y <= 1 is a constraint of the optimiser)")
 
     def plot(self, path: str | Path) -> list[Path]:
-        """``optimize.png`` (convergence) and ``optimize_stability.png`` next to ``path``."""
-        base, o, k = plot_base(path, "optimize.h5"), self.options, self.pass_index
-        stem = self.case.stem
-        return [plots.convergence(base.with_suffix(".png"), self.result,
-                                  title=f"{stem}: pass {k}, {self.result.method}, {o.criterion} criterion"),
-                plots.stability_stems(base.with_name("optimize_stability.png"), self.case.fixture.names,
-                                      self.result.margins,
-                                      title=f"{stem}: pass {k} at the answer ({o.criterion} criterion)")]
+        """``optimize.png`` (convergence; the certified search's directions),
+        ``optimize_stability.png`` and ``optimize_checks_along_pass.png`` (the checks at the
+        answer) next to ``path``."""
+        base, o, k, res = plot_base(path, "optimize.h5"), self.options, self.pass_index, self.result
+        case = self.case
+        search = None
+        if self.certified is not None and len(self.certified.directions):
+            search = plots.DirectionSearch(self.certified.directions, self.certified.holding_norm_n,
+                                           case.fixture.clamp_names)
+        conv = plots.convergence(base.with_suffix(".png"), res.history_gbest_norm_n, res.history_gbest_stable,
+                                 case.fixture.clamp_names, res.clamp_forces_n, res.method, res.stable,
+                                 res.upper_bound_n, headline(case, k, f"search for the minimum clamp forces "
+                                                                      f"({res.method})", criterion=o.criterion),
+                                 search)
+        return [conv] + plot_checks(case, k, res.margins, self.setup.fronts_m, self.check, self.setup,
+                                    base.with_name("optimize_stability.png"),
+                                    base.with_name("optimize_checks_along_pass.png"), "checks at the answer")
 
 
 def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions | None = None,

@@ -87,14 +87,23 @@ class ScheduleRun:
         results.write_schedule(path, self.case, self.rows)
         return Path(path)
 
-    def plot(self, path: str | Path) -> list[Path]:
-        """``schedule.png``: clamp forces against pass, level boundaries marked."""
+    @property
+    def clamp_bounds_n(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Per-clamp lower and upper bounds the passes were searched in (the first pass's
+        ``/optimize/clamp_lower_bound_n``, ``clamp_upper_bound_n``; ``None`` when absent)."""
+        return self.rows[0].get("clamp_lower_bound_n"), self.rows[0].get("clamp_upper_bound_n")
+
+    def plot(self, path: str | Path, extra: tuple = ()) -> list[Path]:
+        """``schedule.png``: clamp forces and ``‖F_c‖`` against pass, the optimiser's bounds
+        and the level boundaries marked; ``extra``: further :class:`clampopt.io.plots.Series`
+        (a step schedule, constant forces)."""
         case, first = self.case, self.rows[0]
         out = plot_base(path, "schedule.h5").with_suffix(".png")
+        lower, upper = self.clamp_bounds_n
         return [plots.schedule(out, self.pass_index, self.clamp_forces_n, case.fixture.clamp_names,
-                               case.workpiece.tool_path.n_stripes, self.stable,
-                               title=f"{case.stem}: minimum clamp forces pass by pass ({first['method']}, "
-                                     f"{first['criterion']} criterion)")]
+                               case.workpiece.tool_path.n_stripes, self.stable, lower, upper, extra,
+                               headline(case, None, f"minimum clamp forces pass by pass ({first['method']}, "
+                                                    f"{first['criterion']} criterion)"))]
 
 
 def run_schedule(case: Case, results_dir: str | Path | None = None, passes: list[int] | None = None,

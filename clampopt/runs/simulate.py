@@ -18,7 +18,7 @@ from clampopt.io import plots, results
 from clampopt.model import response as sim
 from clampopt.model.case import Case
 from clampopt.io.plausible import time_domain_limit
-from clampopt.runs._common import OptionError, clamp_forces, forces_text, plot_base, resolve_pass, workpiece_model
+from clampopt.runs._common import OptionError, clamp_forces, headline, plot_base, resolve_pass, workpiece_model
 
 SETTLED_REVOLUTIONS = 10  # the time domain's peak is also reported after this many revolutions
 
@@ -76,16 +76,29 @@ class SimulateRun:
         settled = td.time_s > SETTLED_REVOLUTIONS * c.tooth_period_s * c.flutes
         return float(dz.max()), float(dz[settled].max())
 
-    def lobes_summary_m(self) -> tuple[float, float]:
-        """Minimum finite critical depth of this pass's lobes, and the depth at the speed
-        nearest the operating one (m)."""
+    def lobes_summary_m(self) -> tuple[float, float, float]:
+        """This pass's lobes: the minimum finite critical depth (m), the speed where it lies
+        (rpm), and the depth at the speed nearest the operating one (m)."""
         d = self.lobes.curves["pass"][0]
-        i_op = int(np.argmin(np.abs(self.lobes.speeds_rpm - self.case.cutting.spindle_speed_rpm)))
-        return float(np.nanmin(np.where(np.isfinite(d), d, np.nan))), float(d[i_op])
+        speeds = self.lobes.speeds_rpm
+        i_op = int(np.argmin(np.abs(speeds - self.case.cutting.spindle_speed_rpm)))
+        finite = np.where(np.isfinite(d), d, np.nan)
+        if not np.any(np.isfinite(finite)):
+            return float("inf"), float("nan"), float(d[i_op])
+        i_min = int(np.nanargmin(finite))
+        return float(d[i_min]), float(speeds[i_min]), float(d[i_op])
 
     def nonlinear_worst_position(self) -> int:
-        """Index (into ``nonlinear.results``) of the position with the lowest normal force."""
-        return int(np.argmin(self.nonlinear.min_normal_force_n.min(axis=1)))
+        """Index (into ``nonlinear.results``) of the position that fails hardest
+        (:meth:`~clampopt.checks.nonlinear_result.NonlinearPassResult.worst`): the one the
+        plot shows and the table quotes."""
+        return self.nonlinear.worst()
+
+    def motion_run(self) -> plots.MotionRun:
+        """The contact motion at the worst sampled position, for :func:`clampopt.io.plots.contact_motion`."""
+        w, s = self.worst_position, self.setup
+        return plots.MotionRun(f"pass {self.pass_index}, tool at {s.fronts_m[w] * 1e3:.0f} mm", s.time_s,
+                               self.response.contact_displacement_m[w], self.springs.static.normal_approach_m[w])
 
     def default_path(self, results_dir: str | Path | None = None) -> Path:
         return results.default_path(self.case, self.pass_index, "simulate", results_dir)
@@ -108,54 +121,81 @@ class SimulateRun:
         return Path(path)
 
     def plot(self, path: str | Path, cutting_force: bool = True) -> list[Path]:
-        """Next to ``path``: ``lobes.png``, ``nonlinear.png`` (when run), ``cutting_force.png``
-        (unless ``cutting_force`` is false) and ``contact_motion.png``."""
-        case, s, k = self.case, self.setup, self.pass_index
+        """Next to ``path``: ``lobes.png``, ``nonlinear.png``, ``time_domain.png`` (when run),
+        ``cutting_force.png`` (unless ``cutting_force`` is false) and ``contact_motion.png``."""
+        case, s, k, forces = self.case, self.setup, self.pass_index, self.clamp_forces_n
         base, names, out = plot_base(path, "simulate.h5"), case.fixture.names, []
         if self.lobes is not None:
-            labels = {"pass": f"pass {k}", "first": "first pass", "last": "last pass"}
+            n = case.workpiece.tool_path.n_passes
+            labels = {"pass": f"pass {k}", "first": "pass 1 (first)", "last": f"pass {n} (last)"}
+            order = sorted(self.lobes.curves, key=lambda key: {"first": 1, "pass": k, "last": n}[key])
             out.append(plots.lobes(base.with_name("lobes.png"), self.lobes.speeds_rpm,
-                                   {labels[key]: v for key, v in self.lobes.curves.items()},
+                                   {labels[key]: self.lobes.curves[key] for key in order},
                                    case.cutting.spindle_speed_rpm, s.axial_depth_m,
-                                   resonance_speeds_rpm(case, k, self.clamp_forces_n),
-                                   title=f"{case.stem}: stability lobes, clamps "
-                                         f"{forces_text(self.clamp_forces_n)} N"))
+                                   resonance_speeds_rpm(case, k, forces),
+                                   headline=headline(case, None, f"stability lobes (chatter), modes of pass {k}",
+                                                     forces)))
         if self.nonlinear is not None:
             w = self.nonlinear_worst_position()
-            out.append(plots.nonlinear(base.with_name("nonlinear.png"), names, self.nonlinear.results[w],
-                                       title=f"{case.stem}: nonlinear contacts, pass {k}, tool at "
-                                             f"{s.fronts_m[self.nonlinear.positions[w]] * 1e3:.0f} mm"))
+            r, nl = self.nonlinear.results[w], self.nonlinear
+            out.append(plots.nonlinear(
+                base.with_name("nonlinear.png"), names, r.min_normal_force_per_rev_n, r.max_normal_force_per_rev_n,
+                r.static_normal_force_n, r.mean_position, r.transient_revolutions,
+                headline(case, k, f"nonlinear contacts at the worst of {len(nl.positions)} positions, tool at "
+                                  f"{s.fronts_m[nl.positions[w]] * 1e3:.0f} mm", forces),
+                nonlinear_verdict_text(nl, s), nl.stable))
+        if self.time_domain is not None:
+            td = self.time_domain
+            out.append(plots.time_domain(base.with_name("time_domain.png"), names, td.front_m * 1e3,
+                                         td.contact_displacement_m, self.springs.static.normal_approach_m[0],
+                                         td.cutting_force_n,
+                                         headline(case, k, "time domain over the whole pass (regenerative chip)",
+                                                  forces)))
         if cutting_force:
             out.append(plots.cutting_force(base.with_name("cutting_force.png"), s.time_s, s.force_n,
-                                           title=f"{case.stem}: force on the workpiece, pass {k} "
-                                                 f"(two revolutions)"))
-        w = self.worst_position
-        out.append(plots.contact_motion(base.with_name("contact_motion.png"), names,
-                                        [(f"pass {k}", s.time_s, self.response.contact_displacement_m[w])],
-                                        title=f"{case.stem}: dynamic motion at the contacts, pass {k}, "
-                                              f"front {s.fronts_m[w] * 1e3:.0f} mm"))
+                                           headline=headline(case, k, "milling force on the workpiece "
+                                                                      "(two revolutions)")))
+        out.append(plots.contact_motion(base.with_name("contact_motion.png"), names, [self.motion_run()],
+                                        headline=headline(case, k, "dynamic motion at the contacts, worst position "
+                                                                   "(largest |d_z|)", forces)))
         return out
+
+
+def nonlinear_verdict_text(nl, setup) -> str:
+    """'UNSTABLE: fails at 21 of 21 positions; worst at tool 30 mm: L1 separates, drift 178 µm/rev'."""
+    w = nl.worst()
+    r = nl.results[w]
+    n_fail = int((~nl.stable_at).sum())
+    head = (f"STABLE: holds at all {len(nl.positions)} positions" if nl.stable else
+            f"UNSTABLE: fails at {n_fail} of {len(nl.positions)} positions")
+    sep = [n for n, b in zip(r.names, r.separated_contacts) if b]
+    detail = (f"; worst at tool {setup.fronts_m[nl.positions[w]] * 1e3:.0f} mm: "
+              + (f"{', '.join(sep)} separate{'s' if len(sep) == 1 else ''}, " if sep else "no separation, ")
+              + f"drift {r.max_drift_per_rev_m * 1e6:.3g} µm/rev (limit {r.drift_tol_m * 1e6:.3g})")
+    return head + detail
 
 
 def plot_comparison(runs: list[SimulateRun], results_dir: str | Path | None = None) -> Path:
     """``results/<stem>/contact_motion_<k1>_<k2>....png``: the contact motion of several
-    passes overlaid, each at its worst position."""
+    passes overlaid, each at its own worst position (largest |d_z|), as the single-pass plots."""
     case = runs[0].case
     label = "_".join(str(r.pass_index) for r in runs)
     return plots.contact_motion(
         results.study_dir(case, results_dir) / f"contact_motion_{label}.png", case.fixture.names,
-        [(f"pass {r.pass_index}", r.setup.time_s, r.response.contact_displacement_m[r.worst_position]) for r in runs],
-        title=f"{case.stem}: dynamic motion at the contacts, passes "
-              f"{', '.join(str(r.pass_index) for r in runs)} (worst position of each)")
+        [r.motion_run() for r in runs],
+        headline=headline(case, None, f"dynamic motion at the contacts, passes "
+                                      f"{', '.join(str(r.pass_index) for r in runs)}, each at its worst position "
+                                      "(largest |d_z|)", runs[0].clamp_forces_n))
 
 
-def resonance_speeds_rpm(case: Case, pass_index: int, clamp_forces_n) -> list[float]:
+def resonance_speeds_rpm(case: Case, pass_index: int, clamp_forces_n) -> list[tuple[float, str]]:
     """Spindle speeds whose tooth frequency (or its second harmonic) meets a rigid fixture
-    mode: ``60 f / (flutes h)``, h = 1, 2."""
+    mode: ``60 f / (flutes h)``, h = 1, 2, each with its label ('m1', 'm1/2')."""
     from clampopt.model.modal import rigid_modal
 
     fm = rigid_modal(case, pass_index, clamp_forces_n).modes.frequencies_hz
-    return [60 * f / case.cutting.flutes / h for f in fm for h in (1, 2)]
+    return [(60 * f / case.cutting.flutes / h, f"m{m + 1}" + ("" if h == 1 else f"/{h}"))
+            for m, f in enumerate(fm) for h in (1, 2)]
 
 
 def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, progress=None) -> Lobes:

@@ -13,10 +13,9 @@ from clampopt.io import plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
-from clampopt.runs._common import (OptionError, choice, clamp_forces, forces_text, plot_base, require_rigid,
-                                   resolve_pass)
+from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base,
+                                   require_rigid, resolve_pass, verdict_text)
 
-CHECK_WORDS = {"slip": "local slip"}  # how a deciding check reads in a verdict line
 
 
 def criterion_name(case: Case, criterion: str | None) -> str:
@@ -62,11 +61,32 @@ class StabilityRun:
         return Path(path)
 
     def plot(self, path: str | Path) -> list[Path]:
-        """``stability.png`` (utilisations per contact, restraint factor along the pass)."""
-        out = plot_base(path, "stability.h5").with_suffix(".png")
-        return [plots.stability_stems(out, self.case.fixture.names, self.margins,
-                                      title=f"{self.case.stem}: pass {self.pass_index}, clamps "
-                                            f"{forces_text(self.clamp_forces_n)} N ({self.criterion} criterion)")]
+        """``stability.png`` (the checks per contact, restraint factor along the pass) and
+        ``checks_along_pass.png`` (every check against the tool position) next to ``path``."""
+        base = plot_base(path, "stability.h5")
+        return plot_checks(self.case, self.pass_index, self.margins, self.setup.fronts_m, self.check, self.setup,
+                           base.with_suffix(".png"), base.with_name("checks_along_pass.png"),
+                           f"stability{' (quasi-static)' if self.quasi_static else ''}")
+
+
+def nonlinear_along_pass(check, setup) -> "plots.NonlinearAlongPass | None":
+    """The nonlinear check of a run for :func:`clampopt.io.plots.checks_along_pass`."""
+    if check is None:
+        return None
+    return plots.NonlinearAlongPass(setup.fronts_m[check.positions] * 1e3, check.min_normal_force_n, check.stable_at)
+
+
+def plot_checks(case: Case, pass_index: int, margins, fronts_m, check, setup, stems_path: Path, along_path: Path,
+                what: str) -> list[Path]:
+    """The two stability figures of a set of margins (``stability`` and ``optimize``)."""
+    deciding = CRITERIA.get(margins.criterion).deciding_checks
+    title = headline(case, pass_index, what, margins.clamp_forces_n, margins.criterion)
+    verdict = verdict_text(margins)
+    return [plots.stability_stems(stems_path, case.fixture.names, margins, np.asarray(fronts_m) * 1e3, deciding,
+                                  title, verdict, margins.stable),
+            plots.checks_along_pass(along_path, case.fixture.names, np.asarray(fronts_m) * 1e3,
+                                    margins.liftoff_ratio_along_pass, margins.restraint_along_pass, deciding,
+                                    nonlinear_along_pass(check, setup), title, verdict, margins.stable)]
 
 
 def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, criterion: str | None = None,

@@ -15,7 +15,7 @@ from clampopt.io import plots, results
 from clampopt.model.case import Case
 from clampopt.model.geometry import MassProperties
 from clampopt.model.statics import StaticSolution, solve_static, static_problem, zero_preload
-from clampopt.runs._common import clamp_forces, plot_base, resolve_pass
+from clampopt.runs._common import clamp_forces, headline, plot_base, resolve_pass
 
 
 @dataclass(frozen=True)
@@ -56,9 +56,11 @@ class StaticRun:
         """``static.png`` (forces against their friction and yield limits) next to ``path``."""
         fx = self.case.fixture
         out = plot_base(path, "static.h5").with_suffix(".png")
-        return [plots.static_forces(out, fx.names, self.solution, fx.laws.friction_coefficient,
-                                    fx.laws.yield_force_n,
-                                    title=f"{self.case.stem}: static contact forces, pass {self.pass_index}")]
+        sol = self.solution
+        return [plots.static_forces(out, fx.names, sol.normal_force_n, sol.tangential_force_n,
+                                    fx.laws.friction_coefficient, fx.laws.yield_force_n,
+                                    headline(self.case, self.pass_index, "static contact forces before the pass",
+                                             self.clamp_forces_n), self.zero_preload)]
 
 
 def run_static(case: Case, pass_index: int | str = 1, clamp_forces_n=None) -> StaticRun:
