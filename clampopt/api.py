@@ -41,6 +41,7 @@ from clampopt.runs.modal import ModalRun, run_modal
 from clampopt.runs.info import InfoRun, run_info
 from clampopt.runs.optimize import (OptimizeOptions, OptimizeRun, optimize_options, parse_pass_range, reuse_reason,
                                     run_optimize, run_optimize_passes)
+from clampopt.runs.report import ReportRun, run_report
 from clampopt.runs.schedule import MissingPassesError, MixedInputsError, ScheduleRun, run_schedule
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate
 from clampopt.runs.stability import StabilityRun, run_stability
@@ -48,8 +49,8 @@ from clampopt.runs.static import StaticRun, run_static
 
 __all__ = [
     "Case", "ConfigError", "InfoRun", "MissingPassesError", "MixedInputsError", "ModalRun", "OptimizeOptions", "OptimizeRun", "OptionError",
-    "ScheduleRun", "SimulateRun", "StabilityRun", "StaticInfeasibleError", "StaticRun", "default_path",
+    "ReportRun", "ScheduleRun", "SimulateRun", "StabilityRun", "StaticInfeasibleError", "StaticRun", "default_path",
     "load_config", "optimize_options", "parse_pass_range", "plot_comparison", "reuse_reason", "run_info",
     "run_modal", "run_optimize",
-    "run_optimize_passes", "run_schedule", "run_simulate", "run_stability", "run_static", "study_dir",
+    "run_optimize_passes", "run_report", "run_schedule", "run_simulate", "run_stability", "run_static", "study_dir",
 ]

@@ -1,7 +1,7 @@
 """Command-line interface: a thin layer over :mod:`clampopt.runs` (``main(argv)`` for tests).
 
 Each command is one module (``info``, ``static``, ``modal``, ``simulate``, ``stability``,
-``optimize``, ``schedule``, ``schema``) that parses its options, calls its one library function, prints the summary,
+``optimize``, ``schedule``, ``report``, ``schema``) that parses its options, calls its one library function, prints the summary,
 writes the result file and the plots, and sets the exit status; what they share is in
 ``_common``.
 
@@ -22,6 +22,7 @@ from clampopt.cli._common import (EXIT_BAD_INPUT, EXIT_CANNOT_WRITE, EXIT_INFEAS
 from clampopt.cli.info import info
 from clampopt.cli.modal import modal
 from clampopt.cli.optimize import optimize
+from clampopt.cli.report import report
 from clampopt.cli.schedule import schedule
 from clampopt.cli.schema import schema
 from clampopt.cli.simulate import simulate
@@ -46,7 +47,7 @@ def _group(version: bool = typer.Option(False, "--version", callback=_version, i
     """Minimum clamping forces for a fixtured workpiece under milling vibration."""
 
 
-for _command in (info, static, modal, simulate, stability, optimize, schedule, schema):
+for _command in (info, static, modal, simulate, stability, optimize, schedule, report, schema):
     app.command()(_command)
 
 

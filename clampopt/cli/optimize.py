@@ -18,6 +18,7 @@ from clampopt.registry import OPTIMIZERS
 from clampopt.cli._progress import Progress, compile_notice
 from clampopt.runs.optimize import (OptimizeRun, max_yield_utilization, optimize_options, parse_pass_range,
                                     reuse_reason, run_optimize_passes)
+from clampopt.runs._common import limiting_text, verdict_text
 from clampopt.runs.schedule import ranges_text
 
 
@@ -174,8 +175,7 @@ def print_optimum(run: OptimizeRun) -> None:
     if m.chatter_stable is not None:
         typer.echo(f"chatter at the answer: spectral radius {m.chatter_spectral_radius:.4f} "
                    f"({'chatter-free' if m.chatter_stable else 'CHATTERS'})")
-    typer.echo(f"limiting: {m.limiting_check} at {m.limiting_contact} (utilisation {m.utilization:.3f}); "
-               f"restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
+    typer.echo(f"verdict at the answer: {verdict_text(m)}; restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
                f"{max_yield_utilization(run):.1f} (P_y {case.fixture.laws.yield_force_n.min():.0f} N)")
     typer.echo(f"{res.evaluations} evaluations, {res.wall_time_s:.2f} s; upper bound {res.upper_bound_n:.0f} N")
     if run.check is not None and run.certified is None and run.refined is None:
@@ -193,5 +193,5 @@ def print_pass_line(run: OptimizeRun) -> None:
     """One line per pass of a multi-pass run."""
     res, m = run.result, run.result.margins
     typer.echo(f"pass {run.pass_index:3d}: {named_forces(run.case.fixture.clamp_names, res.clamp_forces_n)}  "
-               f"|F| {res.norm_n:8.1f} N  {'stable' if res.stable else 'NOT stable'}  {m.limiting_check} at "
-               f"{m.limiting_contact}  {res.evaluations} evals {res.wall_time_s:.1f} s")
+               f"|F| {res.norm_n:8.1f} N  {'stable' if res.stable else 'NOT stable'}  limiting: "
+               f"{limiting_text(m.limiting_check, m.limiting_contact)}  {res.evaluations} evals {res.wall_time_s:.1f} s")

@@ -71,7 +71,9 @@ def print_simulate(run: SimulateRun) -> None:
              f"{np.hypot(d[..., i, 0], d[..., i, 1]).max() * 1e6:.2f}", f"{static_dz[0, i] * 1e6:.2f}",
              f"{resp.contact_force_n[..., i, 2].min():.1f}"] for i, name in enumerate(case.fixture.names)]
     typer.echo(table(["contact", "max d_z (um)", "min d_z (um)", "max |d_t| (um)", "static delta_z (um)",
-                      "min P(t) linear (N)"], rows))
+                      "min P, linear response (N)"], rows))
+    typer.echo("min P, linear response: static preload plus the linear dynamic force (below 0: the linear model "
+               "pulls on the contact, i.e. it has lifted off)")
     if run.time_domain is not None:
         td = run.time_domain
         peak, settled = run.time_domain_peaks_m()
@@ -84,21 +86,32 @@ def print_simulate(run: SimulateRun) -> None:
                f"({', '.join(chat.kind)})")
     if run.lobes is not None:
         speeds = run.lobes.speeds_rpm
-        lowest, at_op = run.lobes_summary_m()
-        typer.echo(f"lobes over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
-                   f"{lowest * 1e3:.2f} mm; at the operating speed {at_op * 1e3:.2f} mm "
+        lowest, at_rpm, at_op = run.lobes_summary_m()
+        typer.echo(f"lobes of pass {k} over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
+                   f"{lowest * 1e3:.2f} mm at {at_rpm:.0f} rpm; at the operating speed {at_op * 1e3:.2f} mm "
                    f"(a_p {s.axial_depth_m * 1e3:g} mm)")
     if run.nonlinear is not None:
         print_nonlinear(case, run.nonlinear, s)
 
 
 def print_nonlinear(case, nl, setup) -> None:
-    """Verdict, slip, separation and drift of the nonlinear check."""
-    rows = [[name, f"{nl.min_normal_force_n[:, i].min():.1f}", f"{nl.slip_per_rev_m[:, i].max() * 1e6:.3f}",
-             f"{int(nl.separation_events[:, i].sum())}"] for i, name in enumerate(case.fixture.names)]
-    typer.echo(table(["contact", "min P (N)", "max slip/rev (um)", "separations"], rows))
-    drift = np.linalg.norm(nl.drift_per_rev_m, axis=1)
-    w = int(np.argmax(drift))
-    typer.echo(f"nonlinear check at {len(nl.positions)} positions: {'STABLE' if nl.stable else 'UNSTABLE'} "
-               f"(holds at {int(nl.stable_at.sum())}); max drift {drift[w] * 1e6:.4g} um/rev at tool "
-               f"{setup.fronts_m[nl.positions[w]] * 1e3:.0f} mm")
+    """Per contact over the sampled positions: the lowest normal force after the entry
+    transient and what the contact did (in contact, separates k times, lifted off for good),
+    the slip path length per revolution (tangential sliding back and forth) and the net drift
+    per revolution (creep: what the verdict limits); then the verdict in words at the position
+    that fails hardest (the one ``nonlinear.png`` shows)."""
+    rows = []
+    for i, name in enumerate(case.fixture.names):
+        p_min = nl.min_normal_force_n[:, i].min()
+        events = int(nl.separation_events[:, i].sum())
+        lifted = int(np.sum((nl.min_normal_force_n[:, i] <= 0) & (nl.separation_events[:, i] == 0)))
+        state = ("in contact" if p_min > 0 else
+                 ", ".join(t for t in (f"separates {events}x" if events else "",
+                                       f"lifted off throughout at {lifted} positions" if lifted else "") if t))
+        rows.append([name, f"{p_min:.1f}", state, f"{nl.slip_per_rev_m[:, i].max() * 1e6:.3f}",
+                     f"{nl.contact_drift_per_rev_m[:, i].max() * 1e6:.3g}"])
+    typer.echo(table(["contact", "min P after transient (N)", "contact state", "slip path per rev (um)",
+                      "drift per rev (um)"], rows))
+    from clampopt.runs.simulate import nonlinear_verdict_text
+
+    typer.echo(f"nonlinear check at {len(nl.positions)} positions: {nonlinear_verdict_text(nl, setup)}")

@@ -12,6 +12,7 @@ from clampopt.cli._common import (EXIT_UNSTABLE, ConfigArg, ForcesOpt, NoPlotsOp
                                   load, named_forces, parse_clamp_forces, registry_help, table, writing)
 from clampopt.cli.simulate import print_nonlinear
 from clampopt.registry import CRITERIA
+from clampopt.runs._common import verdict_text
 from clampopt.runs.stability import deciding_checks_text, run_stability
 
 CRITERION_HELP = registry_help(CRITERIA, "default: config; 'default' is liftoff-restraint")
@@ -53,8 +54,8 @@ def print_margins(case, margins, setup) -> None:
                      f"{margins.slip_n[i]:+.1f}", f"{margins.slip_ratio[i]:.3f}",
                      f"{margins.min_normal_force_n[i]:.1f}", f"{margins.yield_utilization[i]:.2f}",
                      f"{pos[0] * 1e3:.0f},{pos[1] * 1e3:.0f},{pos[2] * 1e3:.0f}"])
-    typer.echo(table(["contact", "lift-off (um)", "d_z/delta_z", "slip (N)", "|Q|/muP", "min P(t) (N)", "P/P_y",
-                      "worst tool pos (mm)"], rows))
+    typer.echo(table(["contact", "lift-off Delta_z (um)", "d_z/delta_z", "|Q|-muP (N)", "|Q|/muP",
+                      "min P, Hertz law at linear d_z (N)", "P/P_y", "worst tool pos (mm)"], rows))
     rp = setup.tool_position_m[margins.restraint_position_index]
     typer.echo(f"restraint load factor {margins.restraint_load_factor:.3f} (>= 1 holds), lowest at tool "
                f"({rp[0] * 1e3:.0f}, {rp[1] * 1e3:.0f}, {rp[2] * 1e3:.0f}) mm")
@@ -64,7 +65,5 @@ def print_margins(case, margins, setup) -> None:
     if margins.chatter_stable is not None:
         typer.echo(f"chatter: spectral radius {margins.chatter_spectral_radius:.4f} "
                    f"({'chatter-free' if margins.chatter_stable else 'CHATTERS: the forced-vibration analysis does not hold'})")
-    verdict = "STABLE" if margins.stable else "UNSTABLE"
-    typer.echo(f"verdict ({margins.criterion} criterion: {deciding_checks_text(margins.criterion)}): {verdict}; "
-               f"limiting: {margins.limiting_check} at {margins.limiting_contact} "
-               f"(utilisation {margins.utilization:.3f})")
+    typer.echo(f"verdict: {verdict_text(margins)}; the {margins.criterion} criterion decides by "
+               f"{deciding_checks_text(margins.criterion)}")

@@ -191,7 +191,7 @@ def modal_sweep(path, pass_index, frequencies_hz, tooth_frequency_hz: float, str
     sec = ax.secondary_yaxis("right")
     sec.set_yticks(harmonics, [f"{i + 1}× tooth {v:.0f} Hz" for i, v in enumerate(harmonics)], fontsize=7)
     sec.set_ylabel("tooth-passing harmonics (Hz)", fontsize=8)
-    for b in range(stripes_per_level, int(pass_index[-1]), stripes_per_level):
+    for b in range(stripes_per_level, int(pass_index[-1]), stripes_per_level or 1 << 30):
         ax.axvline(b + 0.5, color="0.88", lw=0.5, zorder=0)
     ax.set_xlabel("pass (thin grey lines: level boundaries)")
     ax.set_ylabel("natural frequency (Hz)")
@@ -267,7 +267,7 @@ def contact_motion(path, names, runs: Sequence[MotionRun], revolutions: int = 2,
     for j in range(n_c, rows * cols):
         axes[j // cols][j % cols].axis("off")
     h, lab = axes[0][0].get_legend_handles_labels()
-    _legend_below(fig, h, lab, ncol=3)
+    _legend_below(fig, h, lab, ncol=len(runs))
     lifted = [n for i, n in enumerate(names)
               if any(np.max(np.asarray(r.contact_displacement_m)[:, i, 2]) >= r.static_approach_m[i] for r in runs)]
     note = ("linear response: d_z reaches δ_z (lift-off) at " + ", ".join(lifted)) if lifted else \
@@ -276,11 +276,24 @@ def contact_motion(path, names, runs: Sequence[MotionRun], revolutions: int = 2,
     return _save(fig, path)
 
 
+def _envelope(x, y, bins: int = 300):
+    """Per chunk of consecutive samples: mean x, min y, max y (a readable band for a signal
+    that oscillates thousands of times along the axis)."""
+    n = len(x) // bins * bins if len(x) >= 2 * bins else len(x)
+    k = max(n // bins, 1)
+    xs = np.asarray(x[:n]).reshape(-1, k)
+    ys = np.asarray(y[:n]).reshape(-1, k)
+    return xs.mean(axis=1), ys.min(axis=1), ys.max(axis=1)
+
+
 def time_domain(path, names, front_mm, contact_displacement_m, static_approach_m, cutting_force_n,
                 headline: str = "Time domain over the pass") -> Path:
     """``simulate --time-domain``: the transient of the whole pass with the regenerative chip
-    (docs/model.md Section 6.2) against the tool position along the pass: the resultant
-    cutting force and, per contact, the normal motion ``d_z`` with its lift-off line ``δ_z``."""
+    (docs/model.md Section 6.2) against the tool position along the pass: the band of the
+    resultant cutting force and, per contact, the band of the normal motion ``d_z`` (its
+    minimum and maximum over short stretches of the pass) with the lift-off line ``δ_z``."""
+    from matplotlib.ticker import MaxNLocator
+
     n_c = len(names)
     x = np.asarray(front_mm, float)
     d = np.asarray(contact_displacement_m, float)[..., 2] * 1e6
@@ -289,21 +302,23 @@ def time_domain(path, names, front_mm, contact_displacement_m, static_approach_m
     fig = plt.figure(figsize=(13, 2.3 * rows + 0.6), layout="constrained")
     gs = fig.add_gridspec(rows, cols)
     axf = fig.add_subplot(gs[0, :])
-    f = np.linalg.norm(np.asarray(cutting_force_n, float), axis=-1)
-    axf.plot(x, f, lw=0.4, color="0.3", rasterized=True)
+    xe, lo, hi = _envelope(x, np.linalg.norm(np.asarray(cutting_force_n, float), axis=-1))
+    axf.fill_between(xe, lo, hi, color="0.6", lw=0)
     axf.set_ylabel("|F| on the workpiece (N)")
     axf.set_xlabel("tool position along the pass (mm)")
     axf.grid(True, alpha=0.3)
-    axf.set_title("resultant cutting force (regenerative chip)", fontsize=9)
-    lifted = []
+    axf.set_title("resultant cutting force, min–max band (entry ramped over one tool radius)", fontsize=9)
+    lifted, h, lab = [], [], []
     for i in range(n_c):
         ax = fig.add_subplot(gs[1 + i // cols, i % cols], sharex=axf)
-        ax.plot(x, d[:, i], lw=0.4, color="tab:blue", rasterized=True, label="normal d_z")
+        xe, lo, hi = _envelope(x, d[:, i])
+        ax.fill_between(xe, lo, hi, color="tab:blue", alpha=0.5, lw=0, label="normal d_z, min–max band")
         ax.axhline(static_approach_m[i] * 1e6, color=FAILS, ls="--", lw=1.0, label="static approach δ_z (lift-off)")
         if d[:, i].max() >= static_approach_m[i] * 1e6:
             lifted.append(names[i])
-        ax.set_title(names[i], fontsize=9)
+        ax.set_title(names[i], fontsize=9, color=FAILS if names[i] in lifted else "k")
         ax.grid(True, alpha=0.3)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         if i % cols == 0:
             ax.set_ylabel(f"d_z ({UM})")
         if i // cols == (n_c - 1) // cols:
@@ -467,15 +482,19 @@ def convergence(path, history_norm_n, history_stable, clamp_names, clamp_forces_
     ax = axes[0, 0]
     it = np.arange(1, len(hist) + 1)
     ax.plot(it, hist, "-", color="0.5", lw=1)
-    ax.plot(it[ok], hist[ok], "o", color=HOLDS, ms=5, ls="none", label="best candidate, stable")
+    if np.any(ok):
+        ax.plot(it[ok], hist[ok], "o", color=HOLDS, ms=5, ls="none", label="best candidate, stable")
     if np.any(~ok):
         ax.plot(it[~ok], hist[~ok], "x", color=FAILS, ms=7, ls="none", label="best candidate, unstable")
-    top = max(hist.max(initial=0.0), upper_bound_n if not stable else 0.0)
+    from matplotlib.ticker import MaxNLocator
+
+    ceiling_norm = upper_bound_n * np.sqrt(len(clamp_names))
+    top = max(hist.max(initial=0.0), ceiling_norm if not stable else 0.0)
     ax.set_ylim(0, top * 1.15 or 1.0)
     ax.set_xlim(0.5, max(len(hist), 1) + 0.5)
-    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if not stable:
-        _limit_line(ax, upper_bound_n, f"bound ceiling {upper_bound_n:.0f} N")
+        _limit_line(ax, ceiling_norm, f"‖F_c‖ with every clamp at the {upper_bound_n:.0f} N ceiling")
     x_label = {"pso": "PSO iteration", "grid": "grid refinement"}.get(method, "accepted step of the search")
     ax.set_xlabel(x_label)
     ax.set_ylabel("‖F_c‖ of the best candidate (N)")
@@ -483,7 +502,11 @@ def convergence(path, history_norm_n, history_stable, clamp_names, clamp_forces_
     if len(hist) == 1:
         ax.text(0.5, 0.5, "the search kept one candidate", transform=ax.transAxes, ha="center", fontsize=8,
                 color=SCREEN)
-    _legend_right(ax) if n_panels == 1 else ax.legend(fontsize=8, loc="lower left", frameon=True)
+    if n_panels == 1:
+        _legend_right(ax)
+    else:
+        h, lab = ax.get_legend_handles_labels()
+        ax.legend(h, lab, loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, frameon=False, ncol=2)
     if n_panels == 2:
         ax = axes[0, 1]
         d = np.asarray(search.directions, float)
@@ -565,7 +588,7 @@ def schedule(path, pass_index, forces, names, stripes_per_level: int, stable=Non
         bad = ~np.asarray(stable, bool)
         ax.plot(pass_index[bad], forces[bad].max(axis=1), "x", color=FAILS, ms=7, ls="none",
                 label="no stable forces found")
-    for b in range(stripes_per_level, int(pass_index.max()), stripes_per_level):
+    for b in range(stripes_per_level, int(pass_index.max()), stripes_per_level or 1 << 30):
         ax.axvline(b + 0.5, color="0.88", lw=0.6, zorder=0)
     ax.set_xlabel("pass (thin grey lines: level boundaries)")
     ax.set_ylabel("minimum clamp force (N)")

@@ -10,7 +10,7 @@ import numpy as np
 
 from clampopt.io import plots, results
 from clampopt.model.case import Case
-from clampopt.runs._common import plot_base
+from clampopt.runs._common import headline, plot_base
 
 
 def ranges_text(passes) -> str:
