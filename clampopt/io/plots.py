@@ -126,7 +126,7 @@ def static_forces(path, names, normal_force_n, tangential_force_n, friction_coef
 
 # -------------------------------------------------------------------------------------- modal
 def participation(path, names, frequencies_hz, contact_participation, headline: str = "Contact participation",
-                  model: str = "rigid", min_share: float = 0.01) -> Path:
+                  model: str = "rigid", min_share: float = 0.05) -> Path:
     """Strain-energy share of each contact spring (summed over its three directions) in each
     mode (docs/model.md Section 4). Modes with less than ``min_share`` of their strain energy
     in the contacts (the flexible workpiece's own bending modes) are listed, not drawn."""
@@ -152,23 +152,17 @@ def participation(path, names, frequencies_hz, contact_participation, headline: 
     what = "rigid workpiece on contact springs" if model == "rigid" else "flexible FE workpiece on contact springs"
     note = what
     if left_out:
-        note += (f"; modes {_ranges(left_out)} ({f[left_out[0]]:.0f}–{f[left_out[-1]]:.0f} Hz) not shown: "
+        note += (f"; modes {_mode_list(left_out)} ({f[left_out[0]]:.0f}–{f[left_out[-1]]:.0f} Hz) not shown: "
                  f"< {100 * min_share:g} % of their strain energy in the contacts")
     _title(fig, headline, note)
     return _save(fig, path)
 
 
-def _ranges(indices) -> str:
-    """0-based indices -> '7-12' (1-based, compressed)."""
-    out, ps = [], sorted(i + 1 for i in indices)
-    i = 0
-    while i < len(ps):
-        j = i
-        while j + 1 < len(ps) and ps[j + 1] == ps[j] + 1:
-            j += 1
-        out.append(f"{ps[i]}" if i == j else f"{ps[i]}–{ps[j]}")
-        i = j + 1
-    return ", ".join(out)
+def _mode_list(indices) -> str:
+    """0-based mode indices -> '7–12' when consecutive, else '3, 7, 9' (1-based)."""
+    idx = [i + 1 for i in indices]
+    return f"{idx[0]}–{idx[-1]}" if len(idx) > 2 and idx == list(range(idx[0], idx[-1] + 1)) else \
+        ", ".join(map(str, idx))
 
 
 def modal_sweep(path, pass_index, frequencies_hz, tooth_frequency_hz: float, stripes_per_level: int,
