@@ -306,6 +306,13 @@ def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h
     put(g, "restraint_worst_tool_position_m", setup.tool_position_m[margins.restraint_position_index], "m")
     put(g, "restraint_along_pass", margins.restraint_along_pass, "1", "load factor at each sampled position")
     put(g, "tool_position_m", setup.tool_position_m, "m")
+    put(g, "front_m", setup.fronts_m, "m", "cut-front coordinate along the feed axis at each sampled position")
+    if margins.liftoff_ratio_along_pass is not None:
+        put(g, "liftoff_ratio_along_pass", margins.liftoff_ratio_along_pass, "1",
+            "(n_pos, n_c) max d_z / delta_z at each sampled position")
+    if margins.slip_ratio_along_pass is not None:
+        put(g, "slip_ratio_along_pass", margins.slip_ratio_along_pass, "1",
+            "(n_pos, n_c) max |Q| / (mu P) at each sampled position")
     put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
     put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
     if margins.chatter_stable is not None:
@@ -390,9 +397,9 @@ def write_schedule(path, case, rows, run=None) -> None:
         put(g, "pass_method", [r["method"] for r in rows], "", "search of every pass's answer")
         put(g, "pass_input_digest", [r.get("input_digest", "") for r in rows], "",
             "input digest of every pass's result (configuration, options, result schema)")
-        if run is not None and run.lower_n is not None:
-            put(g, "clamp_lower_bound_n", run.lower_n, "N", "the optimiser's per-clamp lower bound")
-            put(g, "clamp_upper_bound_n", run.upper_n, "N", "the optimiser's per-clamp upper bound")
+        for key in ("clamp_lower_bound_n", "clamp_upper_bound_n"):
+            if rows and key in rows[0]:
+                put(g, key, rows[0][key], "N", "per-clamp bound the first pass was searched in")
         if run is not None and run.steps is not None:
             _write_segments(g.create_group("steps"), run.steps, run.safety_factor, case,
                             "step schedule: at most --steps force settings, each verified at every pass it covers")
@@ -445,18 +452,6 @@ def read_schedule_checks(path) -> dict:
         return {}
 
 
-def read_clamp_bounds(path) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """The optimiser's per-clamp bounds from a pass's optimize.h5 (``None`` when absent)."""
-    try:
-        with h5py.File(path, "r") as f:
-            o = f["optimize"]
-            if "clamp_lower_bound_n" not in o:
-                return None, None
-            return o["clamp_lower_bound_n"][()], o["clamp_upper_bound_n"][()]
-    except (OSError, KeyError):
-        return None, None
-
-
 def write_schedule_csv(path, run) -> Path:
     """``schedule.csv``: pass, level, the per-pass answer, the step schedule and the constant
     forces per clamp (N), and the supply pressures (bar) where a piston area is configured."""
@@ -503,6 +498,7 @@ def read_pass_summary(path) -> dict:
             "evaluations": int(o["evaluations"][()]),
             "limiting_contact": s["limiting_contact"][()].decode(),
             "limiting_check": s["limiting_check"][()].decode(),
+            **{key: o[key][()] for key in ("clamp_lower_bound_n", "clamp_upper_bound_n") if key in o},
         }
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from clampopt.io import plots, results
 from clampopt.model.case import Case
-from clampopt.runs._common import OptionError, plot_base
+from clampopt.runs._common import OptionError, headline, plot_base
 from clampopt.study import steps as steps_mod
 
 
@@ -62,8 +62,6 @@ class ScheduleRun:
     steps: list | None = None  # list[Segment]
     constant: object | None = None  # Segment over every pass
     safety_factor: float = 1.0
-    lower_n: np.ndarray | None = None  # per-clamp bounds of the optimiser (first pass's file)
-    upper_n: np.ndarray | None = None
     checks: dict | None = None  # (pass, forces) -> holds: every verification made
 
     @property
@@ -107,17 +105,30 @@ class ScheduleRun:
             results.write_schedule_csv(Path(path).with_suffix(".csv"), self)
         return Path(path)
 
-    def plot(self, path: str | Path) -> list[Path]:
-        """``schedule.png``: per-pass answers, step schedule, constant forces and bounds."""
+    @property
+    def clamp_bounds_n(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Per-clamp lower and upper bounds the passes were searched in (the first pass's
+        ``/optimize/clamp_lower_bound_n``, ``clamp_upper_bound_n``; ``None`` when absent)."""
+        return self.rows[0].get("clamp_lower_bound_n"), self.rows[0].get("clamp_upper_bound_n")
+
+    def plot(self, path: str | Path, extra: tuple = ()) -> list[Path]:
+        """``schedule.png``: clamp forces and ``‖F_c‖`` against pass, the optimiser's bounds,
+        the level boundaries, the step schedule and the constant forces (when computed);
+        ``extra``: further :class:`clampopt.io.plots.Series`."""
         case, first = self.case, self.rows[0]
         out = plot_base(path, "schedule.h5").with_suffix(".png")
-        steps_txt = f", {len(self.steps)} steps" if self.steps is not None else ""
+        lower, upper = self.clamp_bounds_n
+        series = list(extra)
+        if self.steps is not None:
+            series.append(plots.Series(f"step schedule ({len(self.steps)} steps)", self.pass_index,
+                                       self.step_forces_n(), {"lw": 2.4, "alpha": 0.55}))
+            const = np.broadcast_to(self.constant.clamp_forces_n, self.clamp_forces_n.shape)
+            series.append(plots.Series("constant forces", self.pass_index, const,
+                                       {"lw": 1.2, "ls": "-.", "drawstyle": "default"}))
         return [plots.schedule(out, self.pass_index, self.clamp_forces_n, case.fixture.clamp_names,
-                               self.level, self.stable, steps=self.step_forces_n(),
-                               constant=None if self.constant is None else self.constant.clamp_forces_n,
-                               lower_n=self.lower_n, upper_n=self.upper_n,
-                               title=f"{case.stem}: clamp forces pass by pass ({first['method']}, "
-                                     f"{first['criterion']} criterion{steps_txt})")]
+                               case.workpiece.tool_path.n_stripes, self.stable, lower, upper, tuple(series),
+                               headline(case, None, f"minimum clamp forces pass by pass ({first['method']}, "
+                                                    f"{first['criterion']} criterion)"))]
 
 
 def default_steps(case: Case, passes: list[int]) -> int:
@@ -139,7 +150,8 @@ def shop_floor_schedule(run: ScheduleRun, max_steps: int, safety_factor: float =
     criterion = run.rows[0]["criterion"]
     digest = {r["pass_index"]: r.get("input_digest", "") for r in run.rows}
     checks = dict(cache or {})
-    upper = run.upper_n if run.upper_n is not None else np.full(run.case.fixture.n_clamps, np.inf)
+    upper = run.clamp_bounds_n[1]
+    upper = np.full(run.case.fixture.n_clamps, np.inf) if upper is None else upper
 
     def holds(tasks):
         keys = [(int(k), digest[int(k)], tuple(np.asarray(f, float).round(6))) for k, f in tasks]
@@ -207,8 +219,7 @@ def run_schedule(case: Case, results_dir: str | Path | None = None, passes: list
         groups = mixed_groups(case, inputs)
         if groups:
             raise MixedInputsError(groups)
-    lower, upper = results.read_clamp_bounds(results.default_path(case, passes[0], "optimize", results_dir))
-    return ScheduleRun(case, rows, results.results_root(results_dir), lower_n=lower, upper_n=upper)
+    return ScheduleRun(case, rows, results.results_root(results_dir))
 
 
 def mixed_groups(case: Case, inputs: dict[int, dict]) -> list[tuple[str, list[int]]]:
