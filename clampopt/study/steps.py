@@ -41,6 +41,7 @@ class Segment:
     verified: bool = False
     raises: int = 0  # times the forces were raised by RAISE_FACTOR
     failing_passes: list[int] = field(default_factory=list)  # after the last raise (not verified)
+    checked_at_forces: set = field(default_factory=set, repr=False)  # passes that hold at the current forces
 
     @property
     def passes(self) -> range:
@@ -110,32 +111,43 @@ Holds = Callable[[list[tuple[int, np.ndarray]]], list[bool]]
 def verify(segments: Iterable[Segment], holds: Holds, upper_n: np.ndarray,
            progress: Callable[[str], None] | None = None) -> list[Segment]:
     """Check every segment at every pass it covers; raise the failing ones (module docstring).
-    All pending checks of a round go to ``holds`` in one call."""
+
+    Each round, a segment whose forces were just raised is checked first at the passes that
+    failed before (a failure there raises it again at once); only when those hold are all its
+    other passes checked. All pending checks of a round go to ``holds`` in one call."""
     segs = list(segments)
-    pending = list(range(len(segs)))
     upper = np.asarray(upper_n, float)
-    for _round in range(MAX_RAISES + 1):
-        if not pending:
+    todo = {s: list(seg.passes) for s, seg in enumerate(segs)}  # passes to check this round
+    for _round in range(2 * MAX_RAISES + 2):
+        if not todo:
             break
-        tasks = [(k, segs[s].clamp_forces_n) for s in pending for k in segs[s].passes]
+        order = sorted(todo)
+        tasks = [(k, segs[s].clamp_forces_n) for s in order for k in todo[s]]
         ok = iter(holds(tasks))
-        still = []
-        for s in pending:
+        nxt: dict[int, list[int]] = {}
+        for s in order:
             seg = segs[s]
-            failing = [k for k in seg.passes if not next(ok)]
-            seg.failing_passes = failing
+            checked = todo[s]
+            failing = [k for k in checked if not next(ok)]
             if not failing:
-                seg.verified = True
+                rest = [k for k in seg.passes if k not in checked and k not in seg.checked_at_forces]
+                seg.checked_at_forces.update(checked)
+                if rest:
+                    nxt[s] = rest
+                else:
+                    seg.verified, seg.failing_passes = True, []
                 continue
+            seg.failing_passes = failing
             raised = np.minimum(np.ceil(seg.clamp_forces_n * RAISE_FACTOR), upper)
-            if np.all(raised <= seg.clamp_forces_n):  # at the upper bounds: cannot raise further
-                continue
+            if np.all(raised <= seg.clamp_forces_n) or seg.raises >= MAX_RAISES:
+                continue  # at the upper bounds: cannot raise further (not verified)
             if progress:
                 progress(f"passes {seg.first_pass}-{seg.last_pass}: fails at pass {failing[0]} "
-                         f"({len(failing)} of {len(seg.passes)}); forces raised by {RAISE_FACTOR:g}")
+                         f"({len(failing)} of {len(checked)} checked); forces raised by {RAISE_FACTOR:g}")
             seg.clamp_forces_n, seg.raises = raised, seg.raises + 1
-            still.append(s)
-        pending = still
+            seg.checked_at_forces = set()
+            nxt[s] = failing
+        todo = nxt
     return segs
 
 
