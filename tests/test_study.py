@@ -149,7 +149,8 @@ def test_info_reports_the_tool_path_contacts_and_origins(capsys):
     assert "passes: 480 (30 levels x 16 stripes" in out
     assert "removed volume fraction after the last pass: 0.2222" in out
     assert "mass at the start of pass 1: 72.900 kg" in out and "finished part: 56.700 kg" in out
-    assert "C2    clamp  standard (tip R 19.8 mm" in out
+    c2 = next(ln for ln in out.splitlines() if ln.strip().startswith("C2 "))
+    assert "clamp" in c2 and "standard (spherical-tip: body R 20 mm, L 30 mm, tip R 19.8 mm)" in c2
     assert "analysis.revolutions" in out
     origin = {ln.split()[0]: ln.split()[1] for ln in out.splitlines()[1:] if ln.startswith("  ") and "." in ln.split()[0]}
     assert origin["cutting.spindle_speed_rpm"] == "file" and origin["analysis.revolutions"] == "default"

@@ -30,10 +30,13 @@ around a boolean oracle ``holds(F)`` and the geometry of the problem rather than
   check is not monotone along the ray), the search continues below it.
 
 * **Continuation** (``local=True``, docs/model.md Section 8.5). A pass of a study starts
-  from its neighbour's answer: the ray through it, then the pattern search with a small
-  first step. The local answer is not trusted, and the caller runs the global search instead,
-  when nothing holds along that ray, when the answer sits on an upper bound, or when it moved
-  more than ``TRUST_RAD`` away from the start direction (:func:`local_fallback_reason`).
+  from its neighbour's answer: the ray through it first, then the scan directions as a
+  probe (each costs about one check when it does not beat the incumbent by ``rel_tol``: a
+  branch switch needs a 1 % gain, a hysteresis against alternating), then the pattern
+  search with a small first step. The answer is not trusted, and the caller runs the global
+  search instead, when nothing holds, when the answer sits on an upper bound, or when the
+  refinement (not the probe) moved it more than ``TRUST_RAD`` away from the start direction
+  (:func:`local_fallback_reason`).
 
 Works for any number of clamps (the direction set is a deterministic quasi-random point set
 on the sphere for three or more clamps). Fast checks enter only as the starting direction
@@ -375,16 +378,18 @@ def _angle_rad(a, b) -> float:
     return math.acos(min(max(c, -1.0), 1.0))
 
 
-def local_fallback_reason(found_n, start_n, upper_n, trust_rad: float = TRUST_RAD) -> str:
+def local_fallback_reason(found_n, start_n, upper_n, trust_rad: float = TRUST_RAD, probed: bool = False) -> str:
     """Why a continued (local) answer ``found_n`` from ``start_n`` needs the global search
-    ('' when it does not): nothing found, an upper bound reached, or the trust region left."""
+    ('' when it does not): nothing found, an upper bound reached, or the trust region left
+    by the local refinement (``probed``: the answer came from the direction probe, which is
+    the global scan, so it may lie anywhere)."""
     if found_n is None:
-        return "nothing holds along the previous answer's direction within the bounds"
+        return "nothing holds along the previous answer's direction or the probed directions within the bounds"
     f, up = np.asarray(found_n, float), np.asarray(upper_n, float)
     if np.any(f >= up * (1.0 - 1e-9)):
         return "the local answer sits on an upper bound"
     turned = _angle_rad(f, start_n)
-    if turned > trust_rad:
+    if turned > trust_rad and not probed:
         return (f"the local answer turned {math.degrees(turned):.1f} deg from the previous answer's direction "
                 f"(trust region {math.degrees(trust_rad):.1f} deg)")
     return ""
@@ -411,7 +416,8 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
     oracle = oracle or NonlinearOracle(case, setup, **nonlinear_kwargs)
     start_ok = start_n is not None and np.all(np.asarray(start_n, float) > 0)
     local = bool(local and start_ok)
-    scan = [] if local else list(scan_directions(n, lower, upper, scan_count or (9 if n == 2 else 6 * n)))
+    scan = list(scan_directions(n, lower, upper, scan_count or (9 if n == 2 else 6 * n)))
+    probe, scan = (scan, []) if local else ([], scan)
     guess = None
     if start_ok:
         guess = float(np.linalg.norm(start_n))
@@ -421,12 +427,17 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
         search.down_factor = LOCAL_DOWN_FACTOR
     for d in scan:
         search.try_direction(d)
-    if local:
-        step0 = LOCAL_STEP_RAD
-    elif n == 2:
-        step0 = 0.5 * (math.atan2(upper[1], lower[0]) - math.atan2(lower[1], upper[0])) / len(scan)
-    else:
-        step0 = 0.25
+    global_step = (0.5 * (math.atan2(upper[1], lower[0]) - math.atan2(lower[1], upper[0])) / (len(scan) or len(probe))
+                   if n == 2 else 0.25)
+    step0, probed = global_step, False
+    if local:  # the neighbour's branch refined first, then the probe: is another branch better by rel_tol?
+        search.refine(LOCAL_STEP_RAD, min_step_rad)
+        search.polish(rel_tol / 4)
+        before = search.best_s
+        for d in probe:
+            search.try_direction(d)
+        probed = search.best_s < before
+        step0 = global_step if probed else min_step_rad
     step = step0
     confirmed = None  # (forces, certificate, below position, failing force) last confirmed at every position
     for _round in range(8):
@@ -463,7 +474,7 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
     args = (np.array(search.tried), np.array(search.found), np.array(sorted(oracle.order)),
             np.array(search.history).reshape(n_hist, n))
     if local:
-        why = local_fallback_reason(None if confirmed is None else confirmed[0], start_n, upper)
+        why = local_fallback_reason(None if confirmed is None else confirmed[0], start_n, upper, probed=probed)
         if why:
             f = upper.copy() if confirmed is None else confirmed[0]
             return CertifiedResult(f, float(np.linalg.norm(f)), False, None, None, below_scale, -1, *args,
@@ -524,8 +535,15 @@ def rays(evaluator, settings, progress=None, start_n=None):
         search.try_direction(d0)
         search.refine(LOCAL_STEP_RAD, 1e-3)
         search.polish(settings.tolerance / 4)
+        before = search.best_s
+        for d in scan_directions(n, lower, upper, 9 if n == 2 else 6 * n):  # the probe: another branch?
+            search.try_direction(d)
+        probed = search.best_s < before
+        if probed:
+            search.refine(LOCAL_STEP_RAD, 1e-3)
+            search.polish(settings.tolerance / 4)
         found = search.best_s * search.best_d if search.best_d is not None else None
-        why = local_fallback_reason(found, start_n, upper)
+        why = local_fallback_reason(found, start_n, upper, probed=probed)
         if not why:
             return _rays_finish(evaluator, oracle, search, start, settings, t0, {"local": True})
         if progress:
