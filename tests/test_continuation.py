@@ -203,3 +203,16 @@ def test_steps_and_constant_hold_at_every_pass_by_the_stability_command(tmp_path
             assert code == 0, (k, fr)
     csv = (path.with_suffix(".csv")).read_text().splitlines()
     assert csv[0].startswith("pass,level,C1_answer_n,C2_answer_n,C1_step_n") and len(csv) == 7
+
+
+@pytest.mark.parametrize("criterion,forces,expected", [("liftoff-restraint", [2038, 9587], True),
+                                                       ("liftoff-restraint", [6830, 4330], False),
+                                                       ("nonlinear", [7685, 15161], True),
+                                                       ("nonlinear", [6830, 4330], False)])
+def test_holds_is_the_stability_verdict(fast_case, criterion, forces, expected):
+    """The schedule's yes/no check equals the ``stability`` command's verdict (pass 1: the
+    certified answer and the fast optimum hold, the paper's forces do not)."""
+    from clampopt.runs.stability import holds, run_stability
+
+    assert holds(fast_case, 1, forces, criterion) is expected
+    assert run_stability(fast_case, 1, forces, criterion).stable is expected

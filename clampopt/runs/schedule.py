@@ -170,18 +170,15 @@ _CHECK_CASE: Case | None = None
 
 
 def _check_one(task) -> bool:
-    from clampopt.model.statics import StaticInfeasibleError
-    from clampopt.runs.stability import run_stability
+    from clampopt.runs.stability import holds
 
     k, forces, criterion = task
-    try:
-        return bool(run_stability(_CHECK_CASE, int(k), forces, criterion).stable)
-    except StaticInfeasibleError:
-        return False
+    return holds(_CHECK_CASE, int(k), forces, criterion)
 
 
 def _check_passes(case: Case, criterion: str, tasks, workers: int) -> list[bool]:
-    """``stability`` (the criterion in force) at each (pass, forces), in ``workers`` processes."""
+    """The ``stability`` verdict (:func:`clampopt.runs.stability.holds`, the criterion of the
+    answers) at each (pass, forces), in ``workers`` processes."""
     global _CHECK_CASE
     _CHECK_CASE = case
     jobs = [(k, f, criterion) for k, f in tasks]

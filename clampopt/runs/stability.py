@@ -112,3 +112,27 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     ev = PassEvaluator(case, k, obj.screen)
     check = simulate_pass_nonlinear(case, ev.setup, forces)
     return StabilityRun(case, k, forces, crit, False, ev.setup, with_yield(obj.verdict(ev(forces), check)), check)
+
+
+def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | None = None) -> bool:
+    """Whether ``criterion`` holds at ``pass_index`` for ``clamp_forces_n``: the verdict of
+    :func:`run_stability`, computed for a yes/no answer. A fast criterion: every check (chatter
+    included, as ``stability``). A certified one: the nonlinear check at every sampled position,
+    stopping at the first that fails, with the yield constraint under ``contact_yield:
+    enforce`` (:class:`clampopt.study.certify.NonlinearOracle`); the fast checks, which do not
+    decide there, are left out. Unstable when the clamps cannot hold the workpiece statically."""
+    from clampopt.model.statics import StaticInfeasibleError
+
+    require_rigid(case, "stability")
+    k = resolve_pass(case, pass_index)
+    forces = clamp_forces(case, clamp_forces_n)
+    crit = criterion_name(case, criterion)
+    obj = CRITERIA.get(crit)
+    try:
+        if not getattr(obj, "certified", False):
+            return bool(PassEvaluator(case, k, crit)(forces).stable)
+        from clampopt.study.certify import NonlinearOracle
+
+        return NonlinearOracle(case, PassEvaluator(case, k, obj.screen).setup).check(forces, full=True)[0]
+    except StaticInfeasibleError:
+        return False
