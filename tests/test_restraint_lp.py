@@ -65,13 +65,14 @@ def test_twelve_contacts_use_the_lp_and_equal_linprog_at_20_random_instants(twel
 
 def test_lp_equals_closed_form_facets_on_the_pocket(pocket):
     """Two independent formulations of one check: the facets of the Minkowski sum
-    (:func:`restraint_set`, the default for two clamps) and the LP per instant."""
+    (:func:`restraint_set`, selectable as the cross-check) and the LP per instant (the default)."""
     ev = PassEvaluator(pocket, 1, "liftoff-restraint")
-    assert FACET_MAX_CLAMPS == 2 and isinstance(ev.restraint, RestraintSet)
+    assert FACET_MAX_CLAMPS == 0 and isinstance(ev.restraint, LinearRestraint)
     forces = [6830, 4330]
     w_m, w_g = machining_loads(ev, forces)
-    facets = load_factor(ev.restraint, forces, w_g, w_m)
-    lp = load_factor(linear_restraint(pocket.fixture, pocket.analysis.friction_facets), forces, w_g, w_m)
+    facets = load_factor(fixture_restraint_set(pocket.fixture, pocket.analysis.friction_facets, "facets"),
+                         forces, w_g, w_m)
+    lp = load_factor(ev.restraint, forces, w_g, w_m)
     np.testing.assert_allclose(lp, facets, rtol=1e-6)
     assert facets.min() == pytest.approx(1.48, abs=0.005)  # README figure, pass 1 at the nominal forces
 

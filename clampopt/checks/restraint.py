@@ -102,13 +102,15 @@ def restraint_set(fixture: Fixture, n_sides: int = 8, length_scale_m: float = 0.
     return RestraintSet(y, clamp_support, locator_support, length_scale_m, n_sides)
 
 
-FACET_MAX_CLAMPS = 2
-"""Above this many clamps the restraint check is a linear programme per instant
-(:class:`LinearRestraint`): the Minkowski sum's vertex count grows as ``n_sides^n_clamps``
-(measured set-up: 0.6 s for two clamps, 24 s for three, > 150 s for four), the LP's size
-linearly in the number of contacts. The LP is also faster for two clamps (benchmarks/bench.py
---restraint: 3.2 vs 6.4 ms a candidate); the facets are kept there so that the pocket
-example's results stay bit for bit (the two agree to 1e-10)."""
+FACET_MAX_CLAMPS = 0
+"""Up to this many clamps ``auto`` uses the closed-form facets, above it the linear programme
+per instant (:class:`LinearRestraint`). The Minkowski sum's vertex count grows as
+``n_sides^n_clamps`` (measured set-up: 0.6 s for two clamps, 24 s for three, > 150 s for
+four), the LP's size linearly in the number of contacts, and the LP is faster for two clamps
+too (400 random candidates of the pocket's pass 1, interleaved in one process: 3.0 / 5.0 ms
+min / median against 4.2 / 8.7 ms for the facets, same verdict on all, load factors equal to
+1e-10), so ``auto`` is the LP for every fixture; ``facets`` stays selectable as the
+cross-check."""
 
 
 @dataclass(frozen=True)

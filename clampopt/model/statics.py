@@ -286,8 +286,8 @@ def solve_static(
             x = cand
     if x is None:
         x = _phase_one(problem, fc, barrier)
-    t = theta / max(energy(laws, x), 1e-30)
-    t_final = theta / (rel_gap * max(energy(laws, x), 1e-30))
+    e0 = max(energy(laws, x), 1e-30)
+    t, t_final = theta / e0, theta / (rel_gap * e0)
     c1 = laws.tangential_linear_compliance_m_per_n
     params = EnergyParams(laws.normal_power_compliance, laws.normal_linear_compliance_m_per_n,
                           laws.tangential_power_compliance,
