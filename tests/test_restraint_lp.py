@@ -90,7 +90,8 @@ def test_weight_alone_not_held_gives_minus_inf_and_no_load_gives_inf(pocket):
 
 def test_method_choice(pocket):
     assert isinstance(fixture_restraint_set(pocket.fixture, 8, "lp"), LinearRestraint)
-    assert isinstance(fixture_restraint_set(pocket.fixture, 8, "auto"), RestraintSet)
+    assert isinstance(fixture_restraint_set(pocket.fixture, 8, "auto"), LinearRestraint)  # LP for every fixture
+    assert isinstance(fixture_restraint_set(pocket.fixture, 8, "facets"), RestraintSet)
     with pytest.raises(ValueError, match="auto, facets, lp"):
         fixture_restraint_set(pocket.fixture, 8, "simplex")
 
