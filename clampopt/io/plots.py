@@ -577,7 +577,8 @@ def schedule(path, pass_index, forces, names, stripes_per_level: int, stable=Non
         v = v[:, None] if v.ndim == 1 else v
         for j in range(v.shape[1]):
             lab = s.label if v.shape[1] == 1 else f"{s.label}: {names[j]}"
-            ax.plot(s.pass_index, v[:, j], **{"lw": 1.6, "drawstyle": "steps-mid", **s.style}, label=lab)
+            colour = {"color": colours[j % len(colours)]} if v.shape[1] == len(names) else {}
+            ax.plot(s.pass_index, v[:, j], **{"lw": 1.6, "drawstyle": "steps-mid", **colour, **s.style}, label=lab)
     if stable is not None and np.any(~np.asarray(stable, bool)):
         bad = ~np.asarray(stable, bool)
         ax.plot(pass_index[bad], forces[bad].max(axis=1), "x", color=FAILS, ms=7, ls="none",

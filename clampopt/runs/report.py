@@ -305,8 +305,18 @@ class _Builder:
             upper = _a(g["clamp_upper_bound_n"]) if "clamp_upper_bound_n" in g else None
             criterion, method = _s(g["criterion"]), _s(g["method"])
             self.stripes = stripes_per_level(k, level)
-            extra = [plots.Series(name.replace("_", " "), k, _a(g[name]), {"ls": "-.", "lw": 1.4})
-                     for name in g if name.startswith(("step_", "constant_")) and g[name].shape == forces.shape]
+            extra = [plots.Series("step schedule", k, _a(g[name]), {"lw": 2.4, "alpha": 0.55})
+                     for name in g if name.startswith("step_") and g[name].shape == forces.shape]
+            shop = {}
+            for part in ("steps", "constant"):
+                if part in g:
+                    h = g[part]
+                    shop[part] = [(int(a), int(b), _a(fc), bool(ok), int(r)) for a, b, fc, ok, r in
+                                  zip(_a(h["first_pass"]), _a(h["last_pass"]), _a(h["clamp_forces_n"]),
+                                      _a(h["verified"]), _a(h["raises"]))]
+            if "constant" in shop:
+                extra.append(plots.Series("constant forces", k, np.broadcast_to(shop["constant"][0][2], forces.shape),
+                                          {"lw": 1.2, "ls": "-.", "drawstyle": "default"}))
         n_ok = int(stable.sum())
         self.key("schedule-stable", f"{n_ok} of {len(k)}")
         head = (f"<h2>Clamping schedule</h2><p>{len(k)} passes ({_ranges(k)}), {method} search, {criterion} "
@@ -334,6 +344,17 @@ class _Builder:
                           "<details><summary>Every pass</summary>" +
                           _table(["pass", "level", f"[{cn}] (N)", "‖F_c‖ (N)", "stable", "limiting"], rows) +
                           "</details>")
+        if shop:
+            srows = [[f"{i}" if part == "steps" else "constant", f"{a}-{b}", _forces(fc), f"{np.linalg.norm(fc):.0f}",
+                      ("holds at every pass" + (f" (raised {r} × 5 %)" if r else "")) if ok else "NOT verified"]
+                     for part in ("steps", "constant") for i, (a, b, fc, ok, r) in enumerate(shop.get(part, []), 1)]
+            self.parts.append("<p>Forces to set on the machine: the step schedule and the constant forces, each "
+                              "checked under the criterion at every pass it covers:</p>" +
+                              _table(["step", "passes", f"[{cn}] (N)", "‖F_c‖ (N)", "verification"], srows))
+            bad = [r for r in srows if r[-1] == "NOT verified"]
+            if bad:
+                self.warn.append(f"{len(bad)} steps of the shop-floor schedule are not verified: passes "
+                                 + ", ".join(r[1] for r in bad))
         if extra:
             self.parts.append("<p>Also drawn: " + ", ".join(html.escape(s.label) for s in extra) + ".</p>")
         if n_ok < len(k):
