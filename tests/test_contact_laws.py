@@ -201,13 +201,13 @@ def test_mixed_fixture_nonlinear_rest_state(pocket_dict):
 @pytest.mark.slow
 @pytest.mark.parametrize("config,pass_,expected", [
     ("pocket.yaml", "first", [7685.0, 15161.0]),  # the certified optimum at commit 53838d0 (before the seam)
-    ("pocket.yaml", "last", [4453.0, 1000.0]),  # C2 on its 1000 N lower bound
-    ("pocket-pads.yaml", "first", [1299.0, 1000.0, 3305.0, 1704.0]),  # four clamps, flat pads (README)
+    ("pocket.yaml", "last", [4453.0, 1000.0]),  # C2 on its 1000 N lower bound (the pass searched on its own)
+    ("pocket-pads.yaml", "first", [2470.0, 2455.0, 3514.0, 1657.0]),  # flat pads, C2 on its actuator minimum
 ])
 def test_certified_optimum_of_the_examples(tmp_path, config, pass_, expected):
-    """``clampopt optimize`` (certified criterion, rays): the spherical-tip example's optimum
-    is the one before the contact-law seam; the four-clamp pad example runs and gives the
-    README's figures."""
+    """``clampopt optimize`` (certified criterion, rays, each pass searched on its own:
+    ``--global-search-every 1``): the spherical-tip example's optimum is the one before the
+    contact-law seam; the four-clamp pad example gives the README's figures."""
     import h5py
 
     from clampopt.cli import main
@@ -216,7 +216,7 @@ def test_certified_optimum_of_the_examples(tmp_path, config, pass_, expected):
 
     out = tmp_path / "o.h5"
     assert main(["optimize", str(ROOT / "configs" / config), "--pass", pass_, "--no-plots", "--quiet",
-                 "-o", str(out)]) == 0
+                 "--global-search-every", "1", "-o", str(out)]) == 0
     with h5py.File(out) as f:
         assert f["optimize/clamp_forces_n"][()].tolist() == expected
         assert bool(f["optimize/stable"][()])

@@ -24,6 +24,7 @@ loop is the compiled kernel :func:`clampopt.kernels.statics.barrier_solve`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import linprog
@@ -71,26 +72,60 @@ def static_problem(fixture: Fixture, mass: MassProperties, gravity_m_per_s2: flo
 
 @dataclass(frozen=True)
 class StaticSolution:
-    """Contact forces and deformations of the clamped workpiece (local frames, SI)."""
+    """Contact forces and deformations of the clamped workpiece (local frames, SI).
+
+    The forces are the solution; the quantities derived from them (approaches,
+    deformations, stiffness, energy, utilisations, residual) are computed when first asked
+    for (the optimiser's inner loop needs only the forces)."""
 
     clamp_forces_n: np.ndarray  # (n_clamps,)
     normal_force_n: np.ndarray  # (n_c,)  P_i
     tangential_force_n: np.ndarray  # (n_c, 2)  Q_xi, Q_yi
-    normal_approach_m: np.ndarray  # (n_c,)  delta_zi
-    tangential_deformation_m: np.ndarray  # (n_c, 2)
-    stiffness_n_per_m: np.ndarray  # (n_c, 3) series stiffness along x_i, y_i, z_i
-    complementary_energy_j: float
-    yield_utilization: np.ndarray  # (n_c,) P / P_y
-    friction_utilization: np.ndarray  # (n_c,) |Q| / (mu P)
-    equilibrium_residual: np.ndarray  # (6,) N and N m
     newton_steps: int
     duality_gap_j: float
+    problem: "StaticProblem" = field(repr=False, compare=False)
     central_forces: np.ndarray | None = None  # barrier point kept for warm starts
 
     @property
     def forces(self) -> np.ndarray:
         """(n_c, 3) local forces (Q_x, Q_y, P)."""
         return np.column_stack([self.tangential_force_n, self.normal_force_n])
+
+    @cached_property
+    def normal_approach_m(self) -> np.ndarray:
+        """(n_c,) ``delta_zi`` of each contact's law at ``P_i``."""
+        return self.problem.laws.normal_approach_m(self.normal_force_n)
+
+    @cached_property
+    def tangential_deformation_m(self) -> np.ndarray:
+        """(n_c, 2) tangential deformation ``Q c_t(P)``."""
+        return self.tangential_force_n * self.problem.laws.tangential_compliance_m_per_n(self.normal_force_n)
+
+    @cached_property
+    def stiffness_n_per_m(self) -> np.ndarray:
+        """(n_c, 3) series stiffness along ``x_i, y_i, z_i`` at the preload."""
+        return self.problem.laws.stiffness_n_per_m(self.normal_force_n)
+
+    @cached_property
+    def complementary_energy_j(self) -> float:
+        return energy(self.problem.laws, self.forces)
+
+    @cached_property
+    def yield_utilization(self) -> np.ndarray:
+        """(n_c,) ``P / P_y``."""
+        return self.normal_force_n / self.problem.laws.yield_force_n
+
+    @cached_property
+    def friction_utilization(self) -> np.ndarray:
+        """(n_c,) ``|Q| / (mu P)`` (0 for a frictionless contact)."""
+        mu = self.problem.laws.friction_coefficient
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(mu > 0, np.linalg.norm(self.tangential_force_n, axis=1) / (mu * self.normal_force_n), 0.0)
+
+    @cached_property
+    def equilibrium_residual(self) -> np.ndarray:
+        """(6,) N and N m: force (3) and moment about the centre of mass (3)."""
+        return self.problem.wrench @ self.forces.ravel() + self.problem.gravity_wrench
 
 
 def zero_preload(sol: StaticSolution, n_locators: int) -> np.ndarray:
@@ -307,26 +342,5 @@ def solve_static(
 
 
 def _solution(problem: StaticProblem, fc, x, steps, gap, central=None) -> StaticSolution:
-    laws = problem.laws
-    p = x[:, 2]
-    q = x[:, :2]
-    tang_comp = laws.tangential_compliance_m_per_n(p)
-    mu = laws.friction_coefficient
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fric = np.where(mu > 0, np.linalg.norm(q, axis=1) / (mu * p), 0.0)
-    residual = problem.wrench @ x.ravel() + problem.gravity_wrench
-    return StaticSolution(
-        clamp_forces_n=fc.copy(),
-        normal_force_n=p.copy(),
-        tangential_force_n=q.copy(),
-        normal_approach_m=laws.normal_approach_m(p),
-        tangential_deformation_m=q * tang_comp,
-        stiffness_n_per_m=laws.stiffness_n_per_m(p),
-        complementary_energy_j=energy(laws, x),
-        yield_utilization=p / laws.yield_force_n,
-        friction_utilization=fric,
-        equilibrium_residual=residual,
-        newton_steps=steps,
-        duality_gap_j=gap,
-        central_forces=central,
-    )
+    return StaticSolution(clamp_forces_n=fc.copy(), normal_force_n=x[:, 2].copy(), tangential_force_n=x[:, :2].copy(),
+                          newton_steps=steps, duality_gap_j=gap, problem=problem, central_forces=central)
