@@ -97,10 +97,15 @@ def segments_of(pass_index, forces_n, level, max_steps: int, safety_factor: floa
     """The step schedule before verification: each segment at ``safety_factor`` times the
     maximum of its passes' answers, rounded up to whole newtons."""
     p, f = np.asarray(pass_index), np.asarray(forces_n, float)
-    out = []
+    out: list[Segment] = []
     for i0, i1 in plan_segments(f, level, max_steps):
         top = f[i0:i1].max(axis=0)
-        out.append(Segment(int(p[i0]), int(p[i1 - 1]), np.ceil(np.round(safety_factor * top, 6)), top))
+        seg = Segment(int(p[i0]), int(p[i1 - 1]), np.ceil(np.round(safety_factor * top, 6)), top)
+        if out and np.array_equal(out[-1].clamp_forces_n, seg.clamp_forces_n):  # the same setting: one step
+            out[-1] = Segment(out[-1].first_pass, seg.last_pass, seg.clamp_forces_n,
+                              np.maximum(out[-1].max_of_answers_n, top))
+        else:
+            out.append(seg)
     return out
 
 
