@@ -1,7 +1,7 @@
 """Registries: the single source of truth for every user-selectable choice.
 
 A choice the user makes by name — the stability criterion, the optimiser method, the
-workpiece model, the contact law of a fixture element — is one class registered here under
+workpiece model, the contact law of a fixture element, the chatter discretisation — is one class registered here under
 that name, in the module that implements it. Config validation, the CLI's choices and help
 text, and the descriptions written into result files all read these registries, so adding a
 criterion (say) is one new class with a ``@CRITERIA.register`` line and nothing else.
@@ -100,3 +100,4 @@ CRITERIA: Registry = Registry("criterion", ("clampopt.checks.criteria",))
 OPTIMIZERS: Registry = Registry("optimiser method", ("clampopt.study.optimize", "clampopt.study.certify"))
 WORKPIECE_MODELS: Registry = Registry("workpiece model", ("clampopt.model.workpiece_models",))
 CONTACT_LAWS: Registry = Registry("contact law", ("clampopt.model.contact_laws",))
+CHATTER_METHODS: Registry = Registry("chatter method", ("clampopt.checks.chatter",))

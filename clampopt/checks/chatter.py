@@ -48,7 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from clampopt.kernels.chatter import SDMap, monodromy
+from clampopt.kernels.chatter import FDMap, SDMap, fd_monodromy, monodromy
+from clampopt.registry import CHATTER_METHODS
 
 __all__ = [
     "MillingCut",
@@ -232,63 +233,266 @@ class ModalSystem:
 
 
 # ---------------------------------------------------------------------------------------
-# Semi-discretisation
+# The structure in balanced state coordinates, and the interval averages of H
 # ---------------------------------------------------------------------------------------
 
-def _speed_setup(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int) -> SDMap:
-    """Interval averages of ``H``, the system matrices in balanced coordinates
-    ``(q, q' / w_ref)`` (so that ``||A dt||`` is O(w dt), not O(w^2 dt)) and exp(A0 dt)."""
-    if spindle_speed_rpm <= 0:
-        raise ValueError("spindle speed must be positive")
-    m = int(intervals_per_period)
-    if m < 2:
-        raise ValueError("intervals_per_period must be at least 2")
-    if isinstance(cut, MillingCut):
-        n_teeth = cut.n_teeth
-    else:
-        n_teeth = int(cut[1])
-    period = 60.0 / (n_teeth * spindle_speed_rpm)
-    dt = period / m
-    omega = TWO_PI * spindle_speed_rpm / 60.0
-    phi0 = omega * dt * np.arange(m)
-    if isinstance(cut, MillingCut):
-        h = directional_average(phi0, omega * dt, cut)
-    else:  # (callable H(phi_1) -> (..., 2, 2), n_teeth): midpoint rule, 16 points per interval
-        fn = cut[0]
-        sub = (np.arange(16) + 0.5) / 16
-        h = np.asarray(fn(phi0[:, None] + omega * dt * sub), float).mean(axis=1)
-    sysm = system
-    n = sysm.n_dof
-    minv = np.linalg.inv(sysm.mass_kg)
-    mk, mc = minv @ sysm.stiffness_n_per_m, minv @ sysm.damping_n_s_per_m
+
+@dataclass(frozen=True)
+class _Structure:
+    """Speed- and depth-independent matrices of a :class:`ModalSystem`: the state
+    ``y = (q, q' / w_ref)`` (balanced, so that ``||A0 dt||`` is O(w dt), not O(w^2 dt)),
+    ``y' = A0 y + a G(t) (s(t) - s(t - T))`` with ``s = c_hat y = U^T B^T q`` the part of the
+    relative displacement the force sees (``U`` a basis of the range of ``B^T``)."""
+
+    a0: np.ndarray  # (2n, 2n)
+    w_ref_rad_s: float
+    mb: np.ndarray  # (n, 2) M^-1 B
+    b: np.ndarray  # (n, 2) B
+    u: np.ndarray  # (2, r)
+    c_hat: np.ndarray  # (r, 2n): s = c_hat y
+    c_rate: np.ndarray  # (r, 2n): s' = c_rate y
+    decay_rate_per_s: float  # max Re of the eigenvalues of A0 (< 0: the structure alone is stable)
+    eig: tuple | None  # (lambda, V, V^-1) of A0 when V is well conditioned, else None
+
+    def exp_weights(self, dt: float, polys):
+        """``exp(A0 dt)`` and, for each polynomial ``p`` (ascending coefficients), the last
+        ``n`` columns of ``W_p = int_0^dt exp(A0 (dt - u)) p(u / dt) du`` (the cutting term
+        acts on the velocity rows only), eq. (8). From the eigen-decomposition of ``A0``
+        (once per structure: ``W_p = V diag(w_p(lambda dt)) V^-1`` with scalar phi-functions)
+        or, for a defective ``A0``, from :func:`phi_functions`. Entries of ``exp(A0 dt)``
+        below 1e-13 of its largest are rounding of exact zeros (the kernel skips zeros)."""
+        n = self.mb.shape[0]
+        degree = max(len(p) for p in polys) - 1
+        fact = np.cumprod([1.0] + list(range(1, degree + 1)))  # p!
+        if self.eig is not None:
+            lam, vec, vinv = self.eig
+            phis = _phi_scalar(lam * dt, degree + 1)
+            e0 = (vec * phis[0]) @ vinv
+            wz = [dt * sum(c * fact[k] * phis[k + 1] for k, c in enumerate(p)) for p in polys]
+            w = np.stack([((vec * z) @ vinv[:, n:]).real for z in wz])
+            e0 = e0.real
+        else:
+            e = phi_functions(self.a0 * dt, degree + 1)
+            e0 = e[0]
+            w = np.stack([dt * sum(c * fact[k] * e[k + 1] for k, c in enumerate(p))[:, n:] for p in polys])
+        e0 = np.where(np.abs(e0) > 1e-13 * np.abs(e0).max(), e0, 0.0)
+        return np.ascontiguousarray(e0), w
+
+
+def _phi_scalar(z, order: int):
+    """``phi_0 .. phi_order`` of complex ``z`` (array): ``phi_0 = e^z``,
+    ``phi_j(z) = int_0^1 e^(z (1 - s)) s^(j-1) / (j-1)! ds = sum_k z^k / (k + j)!``; by the series
+    for ``|z| < 2`` (40 terms), else by ``phi_j = (phi_(j-1) - 1/(j-1)!) / z``."""
+    z = np.asarray(z, complex)
+    out = np.empty((order + 1,) + z.shape, complex)
+    small = np.abs(z) < 2.0
+    zs = np.where(small, z, 0.0)
+    zl = np.where(small, 1.0, z)
+    inv_fact = 1.0 / np.cumprod([1.0] + list(range(1, order + 41)))
+    powers = zs[None] ** np.arange(40)[(slice(None),) + (None,) * z.ndim]
+    rec = np.exp(zl)
+    for j in range(order + 1):
+        series = np.tensordot(inv_fact[j:j + 40], powers, axes=1)
+        if j > 0:
+            rec = (rec - inv_fact[j - 1]) / zl
+        out[j] = np.where(small, series, rec)
+    return out
+
+
+def _structure(system: ModalSystem) -> _Structure:
+    n = system.n_dof
+    minv = np.linalg.inv(system.mass_kg)
+    mk, mc = minv @ system.stiffness_n_per_m, minv @ system.damping_n_s_per_m
     w_ref = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(mk))))) or 1.0
-    bt = sysm.B.T
-    w_svd, sv, _ = np.linalg.svd(bt)
+    w_svd, sv, _ = np.linalg.svd(system.B.T)
     rank = int(np.sum(sv > 1e-12 * max(sv.max(), 1e-300)))
     if rank == 0:
         raise ValueError("B is zero: the cut does not see the structure")
-    u = w_svd[:, :rank]  # (2, r) basis of range(B^T)
-    c_out = u.T @ bt  # (r, n)
+    u = w_svd[:, :rank]
+    c_out = u.T @ system.B.T  # (r, n)
     a0 = np.zeros((2 * n, 2 * n))
     a0[:n, n:] = w_ref * np.eye(n)
     a0[n:, :n] = -mk / w_ref
     a0[n:, n:] = -mc
-    mb = minv @ sysm.B  # (n, 2)
-    s_i = np.einsum("ij,mjk,lk->mil", mb, h, sysm.B) / w_ref  # M^-1 B H B^T / w_ref
-    g_i = np.einsum("ij,mjk,kl->mil", mb, h, u) / w_ref  # M^-1 B H U / w_ref
-    engaged = np.any(h != 0.0, axis=(1, 2))
     c_hat = np.zeros((rank, 2 * n))
     c_hat[:, :n] = c_out
-    return SDMap(a0, np.ascontiguousarray(s_i), np.ascontiguousarray(g_i), engaged,
-                 scipy.linalg.expm(a0 * dt), c_hat, float(dt))
+    c_rate = np.zeros((rank, 2 * n))
+    c_rate[:, n:] = w_ref * c_out
+    lam, vec = np.linalg.eig(a0)
+    decay = float(np.max(lam.real))
+    eig = (lam, vec, np.linalg.inv(vec)) if np.linalg.cond(vec) < 1e8 else None
+    return _Structure(a0, w_ref, minv @ system.B, system.B, u, c_hat, c_rate, decay, eig)
 
 
-def _radius(setup: SDMap, depth_m: float):
-    """(spectral radius, critical eigenvalue) of the monodromy matrix."""
-    phi = monodromy(float(depth_m), setup)
-    ev = scipy.linalg.eigvals(phi, overwrite_a=True, check_finite=False)
-    k = int(np.argmax(np.abs(ev)))
-    return float(abs(ev[k])), complex(ev[k])
+def _interval_averages(spindle_speed_rpm: float, cut, intervals_per_period: int):
+    """``(H_i (m, 2, 2), dt, engaged (m,))``: ``H`` averaged over each of the ``m`` intervals
+    of the tooth period (closed form for a :class:`MillingCut`; for a pair
+    ``(H_fn, n_teeth)`` a 16-point midpoint rule)."""
+    if spindle_speed_rpm <= 0:
+        raise ValueError("spindle speed must be positive")
+    m = int(intervals_per_period)
+    n_teeth = cut.n_teeth if isinstance(cut, MillingCut) else int(cut[1])
+    dt = 60.0 / (n_teeth * spindle_speed_rpm) / m
+    omega = TWO_PI * spindle_speed_rpm / 60.0
+    phi0 = omega * dt * np.arange(m)
+    if isinstance(cut, MillingCut):
+        h = directional_average(phi0, omega * dt, cut)
+    else:
+        sub = (np.arange(16) + 0.5) / 16
+        h = np.asarray(cut[0](phi0[:, None] + omega * dt * sub), float).mean(axis=1)
+    return h, dt, np.any(h != 0.0, axis=(1, 2))
+
+
+def _coupling(st: _Structure, h):
+    """``g_i = M^-1 B H_i U / w_ref`` (m, n, r): the lower block of ``G`` on each interval."""
+    return np.ascontiguousarray(np.einsum("ij,mjk,kl->mil", st.mb, h, st.u) / st.w_ref_rad_s)
+
+
+def phi_functions(x, order: int):
+    """``[E_0, ..., E_order]`` with ``E_0 = exp(x)`` and
+    ``E_j = int_0^1 exp(x (1 - s)) s^(j-1) / (j-1)! ds`` (the phi-functions of exponential
+    integrators), from one exponential of the block matrix
+    ``[[x, I, 0, ...], [0, 0, I, ...], ..., [0, ..., 0]]`` (Van Loan 1978)."""
+    ns = x.shape[0]
+    k = order + 1
+    big = np.zeros((k * ns, k * ns))
+    big[:ns, :ns] = x
+    for j in range(k - 1):
+        big[j * ns:(j + 1) * ns, (j + 1) * ns:(j + 2) * ns] = np.eye(ns)
+    e = scipy.linalg.expm(big)
+    return [e[:ns, j * ns:(j + 1) * ns] for j in range(k)]
+
+
+# ---------------------------------------------------------------------------------------
+# The discretisations: one registered class each
+# ---------------------------------------------------------------------------------------
+
+
+def _lagrange_basis(nodes):
+    """Coefficients (ascending powers of ``s``) of the Lagrange polynomials on ``nodes``."""
+    out = []
+    for j, xj in enumerate(nodes):
+        c = np.array([1.0])
+        for i, xi in enumerate(nodes):
+            if i != j:
+                c = np.convolve(c, [-xi, 1.0]) / (xj - xi)
+        out.append(c)
+    return out
+
+
+#: cubic Hermite basis on [0, 1] (ascending powers): value and slope at 0, value and slope at 1
+_HERMITE = ([1.0, 0.0, -3.0, 2.0], [0.0, 1.0, -2.0, 1.0], [0.0, 0.0, 3.0, -2.0], [0.0, 0.0, -1.0, 1.0])
+_LINEAR = ([1.0, -1.0], [0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class FullDiscretisation:
+    """Full discretisation of the regenerative DDE (Ding, Zhu, Zhang & Ding 2010): the
+    structure's own motion exact (``exp(A0 dt)`` and its moments, the same at every depth), the
+    cutting term ``a G_i (s(t) - s(t - T))`` interpolated over each interval, eqs. (6)-(9):
+    the present chip by ``present`` ('hermite': cubic from ``s`` and ``s'`` at both ends;
+    'linear': Ding's first order) and the delayed one by the Lagrange polynomial through the
+    samples ``s_(i-m+j)``, ``j`` in ``nodes``."""
+
+    present: str
+    nodes: tuple
+
+    @property
+    def min_intervals(self) -> int:
+        return max(2, max(self.nodes) + 1)
+
+    def speed_map(self, st: _Structure, h, dt: float, engaged) -> FDMap:
+        """The depth-independent weights of eq. (9) at one speed."""
+        hermite = self.present == "hermite"
+        polys = [*(_HERMITE if hermite else _LINEAR), *_lagrange_basis(self.nodes)]
+        e0, w = st.exp_weights(dt, polys)  # w: (P, 2n, n)
+        g = _coupling(st, h)  # (m, n, r)
+        m, n, r = g.shape
+        p_count, ns = w.shape[:2]
+        wg = (w.reshape(p_count * ns, n) @ g.transpose(1, 0, 2).reshape(n, m * r))  # W_p G_i for every p, i
+        wg = wg.reshape(p_count, ns, m, r).transpose(0, 2, 1, 3)  # (P, m, 2n, r)
+        if hermite:  # s(u) = h00 s_i + h10 dt s'_i + h01 s_(i+1) + h11 dt s'_(i+1)
+            u_now, u_next, u_del = np.concatenate(wg[:2], axis=2), np.concatenate(wg[2:4], axis=2), wg[4:]
+        else:  # s(u) = (1 - u/dt) s_i + (u/dt) s_(i+1)
+            zero = np.zeros_like(wg[0])
+            u_now, u_next, u_del = np.concatenate([wg[0], zero], axis=2), np.concatenate([wg[1], zero], axis=2), wg[2:]
+        v = np.vstack([st.c_hat, dt * st.c_rate])  # v y = (s, dt s')
+        return FDMap(e0, np.ascontiguousarray(u_now), np.ascontiguousarray(u_next),
+                     np.ascontiguousarray(u_del.transpose(1, 0, 2, 3)), np.asarray(self.nodes, np.int64),
+                     np.ascontiguousarray(v), np.ascontiguousarray(st.c_hat), np.asarray(engaged, bool))
+
+    def monodromy(self, depth_m: float, speed_map: FDMap) -> np.ndarray:
+        return fd_monodromy(float(depth_m), speed_map)
+
+
+@dataclass(frozen=True)
+class ZerothOrderSemiDiscretisation:
+    """Zeroth-order semi-discretisation (Insperger & Stépán 2004), eqs. (4)-(5): ``A(t)`` and
+    ``B(t)`` averaged over each interval, the delayed state the mean of its two samples, each
+    interval solved exactly (one exponential per interval and depth)."""
+
+    min_intervals = 2
+
+    def speed_map(self, st: _Structure, h, dt: float, engaged) -> SDMap:
+        g = _coupling(st, h)
+        s_i = np.ascontiguousarray(np.einsum("ij,mjk,lk->mil", st.mb, h, st.b) / st.w_ref_rad_s)
+        return SDMap(st.a0, s_i, g, np.asarray(engaged, bool), scipy.linalg.expm(st.a0 * dt), st.c_hat, float(dt))
+
+    def monodromy(self, depth_m: float, speed_map: SDMap) -> np.ndarray:
+        return monodromy(float(depth_m), speed_map)
+
+
+DEFAULT_METHOD = "fdm"
+
+CHATTER_METHODS.register(
+    "fdm", "full discretisation, cubic Hermite present chip and quintic Lagrange delayed chip "
+    "(4th order; default)", aliases=("full-discretisation",))(FullDiscretisation("hermite", (-2, -1, 0, 1, 2, 3)))
+CHATTER_METHODS.register(
+    "fdm1", "first-order full discretisation (Ding et al. 2010): both chips linear")(
+    FullDiscretisation("linear", (0, 1)))
+CHATTER_METHODS.register(
+    "sd0", "zeroth-order semi-discretisation (Insperger & Stépán 2004), the cross-check",
+    aliases=("semi-discretisation",))(ZerothOrderSemiDiscretisation())
+
+
+# ---------------------------------------------------------------------------------------
+# Spectral radius and the critical depth
+# ---------------------------------------------------------------------------------------
+
+
+def chatter_method(name: str | None = None):
+    """The registered discretisation ``name`` (an alias is fine; ``None``: the default)."""
+    return CHATTER_METHODS.get(name or DEFAULT_METHOD)
+
+
+@dataclass(frozen=True)
+class _Speed:
+    """One spindle speed discretised by one method: the spectral radius at any depth."""
+
+    method: object
+    speed_map: tuple
+    rho0: float  # spectral radius at depth 0: exp(T max Re lambda(A0)), the same for every method
+
+    def radius(self, depth_m: float):
+        """(spectral radius, critical multiplier) of the monodromy matrix at ``depth_m``."""
+        phi = self.method.monodromy(depth_m, self.speed_map)
+        ev = scipy.linalg.eigvals(phi, overwrite_a=True, check_finite=False)
+        k = int(np.argmax(np.abs(ev)))
+        return float(abs(ev[k])), complex(ev[k])
+
+
+def _at_speed(method, st: _Structure, spindle_speed_rpm: float, cut, intervals_per_period: int) -> _Speed:
+    m = int(intervals_per_period)
+    if m < method.min_intervals:
+        raise ValueError(f"intervals_per_period {m}: this method needs at least {method.min_intervals}")
+    h, dt, engaged = _interval_averages(spindle_speed_rpm, cut, m)
+    return _Speed(method, method.speed_map(st, h, dt, engaged), float(np.exp(st.decay_rate_per_s * dt * m)))
+
+
+def _speed_setup(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int) -> SDMap:
+    """The zeroth-order semi-discretisation's map at one speed (:class:`SDMap`)."""
+    return _at_speed(CHATTER_METHODS.get("sd0"), _structure(system), spindle_speed_rpm, cut,
+                     intervals_per_period).speed_map
 
 
 _SECANT_SAFETY = 0.5
@@ -303,22 +507,86 @@ def _kind(mu: complex) -> str:
 
 
 def monodromy_spectral_radius(system: ModalSystem, spindle_speed_rpm: float, axial_depth_m: float, cut,
-                              intervals_per_period: int = 40, return_eigenvalue: bool = False):
-    """Spectral radius of the zeroth-order SD monodromy matrix over one tooth period
-    (eqs. (4), (5)); below 1 means a stable cut.
+                              intervals_per_period: int = 40, return_eigenvalue: bool = False,
+                              method: str | None = None):
+    """Spectral radius of the monodromy matrix over one tooth period; below 1 means a stable
+    cut. ``method``: a name in :data:`clampopt.registry.CHATTER_METHODS` (default 'fdm', the
+    full discretisation, eqs. (6)-(9); 'sd0' the zeroth-order semi-discretisation, eqs. (4),
+    (5)).
 
     ``cut``: a :class:`MillingCut` (``H`` averaged over each interval in closed form) or a pair
     ``(H_fn, n_teeth)`` with ``H_fn(phi_1_rad) -> (..., 2, 2)`` (averaged by a 16-point
     midpoint rule). With ``return_eigenvalue`` also returns the critical multiplier ``mu``
     (complex: Hopf / quasi-periodic chatter; real negative: period doubling)."""
-    setup = _speed_setup(system, spindle_speed_rpm, cut, intervals_per_period)
-    rho, mu = _radius(setup, axial_depth_m)
+    speed = _at_speed(chatter_method(method), _structure(system), spindle_speed_rpm, cut, intervals_per_period)
+    rho, mu = speed.radius(axial_depth_m)
     return (rho, mu) if return_eigenvalue else rho
 
 
-def _critical_depth(setup: SDMap, depth_max_m, rtol, depth_start_m, growth, depth_cold_m=None):
+def small_gain_depth(system: ModalSystem, cut) -> float:
+    """A depth (m) below which the cut is stable at every spindle speed, by the small-gain
+    theorem (eq. (10)). With ``B = B U U^T`` the regenerative loop is
+    ``s -> a (U^T H(t) U) (s(t) - s(t - T)) -> U^T G U``, ``G(iw) = B^T (K - w^2 M + i w C)^-1 B``
+    the relative receptance at the cutting point; its gain is at most
+    ``a sup_t ||U^T H U|| 2 ||U^T G U||_inf``, so the cut is stable for
+    ``a < 1 / (2 sup_t ||U^T H U|| ||U^T G U||_inf)``. Both norms are sampled (``H`` at 4097
+    angles a tooth pitch, ``G`` at 161 frequencies across each resonance and 400 between)."""
+    n_teeth = cut.n_teeth if isinstance(cut, MillingCut) else int(cut[1])
+    phi = np.linspace(0.0, TWO_PI / n_teeth, 4097)
+    if isinstance(cut, MillingCut):
+        h = directional_coefficients(phi, cut.k_t_pa, cut.k_n_pa, cut.phi_st_rad, cut.phi_ex_rad, cut.n_teeth)
+    else:
+        h = np.asarray(cut[0](phi), float)
+    st = _structure(system)
+    h_sup = float(np.max(np.linalg.norm(st.u.T @ h @ st.u, ord=2, axis=(1, 2))))
+    if h_sup == 0.0:
+        return np.inf
+    lam = np.linalg.eigvals(st.a0)
+    lam = lam[lam.imag >= 0]
+    w = [np.geomspace(max(np.abs(lam).min(), 1e-3) / 10, np.abs(lam).max() * 10, 400)]
+    w += [abs(z.imag) + abs(z.real) * np.linspace(-8, 8, 161) for z in lam]
+    w = np.concatenate(w)
+    w = w[w >= 0]
+    dyn = (system.stiffness_n_per_m[None] - w[:, None, None] ** 2 * system.mass_kg[None]
+           + 1j * w[:, None, None] * system.damping_n_s_per_m[None])
+    bu = system.B @ st.u  # (n, r)
+    g = bu.T[None] @ np.linalg.solve(dyn, np.broadcast_to(bu, (len(w),) + bu.shape))  # U^T G U, (w, r, r)
+    g_inf = float(np.max(np.linalg.norm(g, ord=2, axis=(1, 2))))
+    return 1.0 / (2.0 * h_sup * g_inf)
+
+
+def _refine(speed: _Speed, lo, r_lo, hi, r_hi, mu_hi, rtol):
+    """The crossing of ``rho = 1`` inside ``[lo, hi]`` (``rho(lo) < 1 <= rho(hi)``) to a
+    relative bracket width ``rtol``: regula falsi on ``rho - 1`` with the Illinois rule
+    (the retained end's value halved when the same end moves twice), each trial kept
+    ``0.45 rtol hi`` inside the bracket so that a trial next to the root closes the bracket
+    from the other side. Returns (mid-bracket depth, multiplier at the unstable end, slope
+    ``d rho / d a`` across the final bracket)."""
+    f_lo, f_hi, side = r_lo - 1.0, r_hi - 1.0, 0
+    while hi - lo > rtol * hi:
+        margin = 0.45 * rtol * hi
+        if hi - lo > 2.0 * margin:
+            x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            x = min(max(x, lo + margin), hi - margin)
+        else:
+            x = 0.5 * (lo + hi)
+        rho, mu = speed.radius(x)
+        if rho < 1.0:
+            lo, r_lo, f_lo = x, rho, rho - 1.0
+            if side < 0:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, r_hi, f_hi, mu_hi = x, rho, rho - 1.0, mu
+            if side > 0:
+                f_lo *= 0.5
+            side = 1
+    return 0.5 * (lo + hi), mu_hi, (r_hi - r_lo) / (hi - lo) if hi > lo else 0.0
+
+
+def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, depth_cold_m=None):
     """Lowest depth with spectral radius >= 1 (bracket walk up from ``depth_start_m``, then
-    bisection); ``(inf, 'none')`` when stable up to ``depth_max_m``.
+    :func:`_refine`); ``(inf, 'none')`` when stable up to ``depth_max_m``.
 
     The walk is guided by the secant of ``rho(a)`` through the last two stable points: the
     next depth is the predicted crossing of ``rho = 1`` (times ``_SECANT_SAFETY``), at least
@@ -326,18 +594,18 @@ def _critical_depth(setup: SDMap, depth_max_m, rtol, depth_start_m, growth, dept
     ``rho`` approaches 1 (e.g. below a narrow flip island). A start that is already unstable
     (warm start from a neighbouring speed) is kept as a cap and the walk restarts at
     ``depth_cold_m``."""
-    rho0, _ = _radius(setup, 0.0)
+    rho0 = speed.rho0
     if rho0 >= 1.0 - 1e-9:
         raise ValueError(f"the structure alone is not asymptotically stable (rho = {rho0:.6g} at depth 0)")
     a = min(depth_start_m, depth_max_m)
-    rho, mu = _radius(setup, a)
+    rho, mu = speed.radius(a)
     cap = None
     if rho >= 1.0 and depth_cold_m is not None and depth_cold_m < a:
-        cap, cap_mu = a, mu
+        cap = (a, rho, mu)
         a = depth_cold_m
-        rho, mu = _radius(setup, a)
+        rho, mu = speed.radius(a)
     if rho >= 1.0:
-        lo, hi = 0.0, a
+        lo, r_lo, hi = 0.0, rho0, a
     else:
         a_prev, r_prev, lo, r_lo = 0.0, rho0, a, rho
         while True:
@@ -348,71 +616,140 @@ def _critical_depth(setup: SDMap, depth_max_m, rtol, depth_start_m, growth, dept
             if slope > 0:
                 step = min(step, max(_SECANT_SAFETY * (1.0 - r_lo) / slope, lo * _MIN_STEP))
             hi = min(lo + step, depth_max_m)
-            if cap is not None and hi >= cap:
-                hi, rho, mu = cap, 1.0, cap_mu
+            if cap is not None and hi >= cap[0]:
+                hi, rho, mu = cap
                 break
-            rho, mu = _radius(setup, hi)
+            rho, mu = speed.radius(hi)
             if rho >= 1.0:
                 break
             a_prev, r_prev, lo, r_lo = lo, r_lo, hi, rho
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        r_mid, mu_mid = _radius(setup, mid)
-        if r_mid < 1.0:
-            lo = mid
-        else:
-            hi, mu = mid, mu_mid
-    return 0.5 * (lo + hi), _kind(mu)
+    depth, mu, _ = _refine(speed, lo, r_lo, hi, rho, mu, rtol)
+    return depth, _kind(mu)
 
 
 def critical_depth(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int = 40,
                    depth_max_m: float = 0.05, rtol: float = 1e-4, depth_start_m: float | None = None,
-                   growth: float = 1.5, return_kind: bool = False):
+                   growth: float = 1.5, return_kind: bool = False, method: str | None = None):
     """Critical axial depth (m) at one speed: the lowest depth where the spectral radius of
-    the monodromy matrix reaches 1.
+    the monodromy matrix reaches 1 (``method`` as in :func:`monodromy_spectral_radius`).
 
     Depth 0 must be stable (damped structure, else ValueError). From ``depth_start_m``
-    (default ``depth_max_m / 1000``) the depth is increased, by the secant prediction of
-    ``rho = 1`` (half of it) and at most by the factor ``growth``, until unstable; the last
-    stable/first unstable bracket is then bisected to a relative width ``rtol``. Returns
-    ``inf`` (kind 'none') when stable up to ``depth_max_m``. The stable set is assumed to
-    start as ``[0, a_crit)``: an unstable band (flip island at low immersion) that the walk
-    steps over is missed, which the secant steps make unlikely but do not exclude.
-    With ``return_kind`` also returns 'hopf' / 'flip' / 'fold' from the critical multiplier
-    just above the boundary. The exponentials depend on the depth (``A_i`` contains
-    ``a_p H_i``); everything else is computed once per speed."""
-    setup = _speed_setup(system, spindle_speed_rpm, cut, intervals_per_period)
-    cold = depth_max_m / 1000.0
+    (default :func:`small_gain_depth`, below which no speed is unstable) the depth is
+    increased, by the secant prediction of ``rho = 1`` (half of it) and at most by the factor
+    ``growth``, until unstable; the last stable/first unstable bracket is then closed to a
+    relative width ``rtol`` by regula falsi (:func:`_refine`). Returns ``inf`` (kind 'none')
+    when stable up to ``depth_max_m``. The stable set is assumed to start as
+    ``[0, a_crit)``: an unstable band (flip island at low immersion) that the walk steps over
+    is missed, which the secant steps make unlikely but do not exclude. With ``return_kind``
+    also returns 'hopf' / 'flip' / 'fold' from the critical multiplier just above the
+    boundary."""
+    st = _structure(system)
+    speed = _at_speed(chatter_method(method), st, spindle_speed_rpm, cut, intervals_per_period)
+    cold = _cold_start(system, cut, depth_max_m)
     start = cold if depth_start_m is None else depth_start_m
-    a, kind = _critical_depth(setup, depth_max_m, rtol, start, growth, cold)
+    a, kind = _critical_depth(speed, depth_max_m, rtol, start, growth, cold)
     return (a, kind) if return_kind else a
+
+
+def _cold_start(system, cut, depth_max_m) -> float:
+    """Where a walk without a better guess starts: :func:`small_gain_depth` (below it no
+    speed is unstable), at least ``depth_max_m * 1e-6`` and at most ``depth_max_m``."""
+    return min(max(small_gain_depth(system, cut), depth_max_m * 1e-6), depth_max_m)
+
+
+def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, growth):
+    """Critical depth by continuation from a neighbouring speed: ``rho`` at ``guess_m`` (the
+    boundary extrapolated from the neighbours), then Newton steps on ``rho(a) = 1`` with the
+    neighbour's slope ``d rho / d a`` (then the secant of the last two points), each aimed
+    ``0.45 rtol`` plus 2 % of the step beyond the predicted crossing so that it closes the
+    bracket, at most a factor ``growth`` at a time; then :func:`_refine`. Everything below the
+    stable end of the bracket is taken to be stable, as it was at the neighbouring speed (an
+    unstable band born between the two speeds is missed: :func:`stability_lobes` checks for
+    that). Returns ``(depth, kind, slope)``; ``(inf, 'none', 0)`` when stable up to
+    ``depth_max_m``."""
+    rho0 = speed.rho0
+    if rho0 >= 1.0 - 1e-9:
+        raise ValueError(f"the structure alone is not asymptotically stable (rho = {rho0:.6g} at depth 0)")
+    a = min(guess_m, depth_max_m)
+    rho, mu = speed.radius(a)
+    slope = slope_per_m if slope_per_m > 0 else (rho - rho0) / a
+    lo = hi = None
+    if rho < 1.0:
+        lo, r_lo = a, rho
+    else:
+        hi, r_hi, mu_hi = a, rho, mu
+    while lo is None or hi is None:
+        if lo is not None and lo >= depth_max_m:
+            return np.inf, "none", 0.0
+        root = a - (rho - 1.0) / slope if slope > 0 else (a * growth if rho < 1.0 else a / growth)
+        root = min(max(root, a / growth), a * growth)
+        beyond = 0.45 * rtol * root + 0.02 * abs(root - a)
+        x = min(root + beyond, depth_max_m) if rho < 1.0 else root - beyond
+        r_x, mu_x = speed.radius(x)
+        if abs(x - a) > 0 and r_x != rho:
+            new_slope = (r_x - rho) / (x - a)
+            if new_slope > 0:
+                slope = new_slope
+        a, rho, mu = x, r_x, mu_x
+        if rho < 1.0:
+            lo, r_lo = a, rho
+        else:
+            hi, r_hi, mu_hi = a, rho, mu
+        if lo is not None and hi is not None and lo > hi:  # stepped down past a stable point: keep the lower one
+            hi = None if rho < 1.0 else hi
+            lo = None if rho >= 1.0 else lo
+    depth, mu, slope = _refine(speed, lo, r_lo, hi, r_hi, mu_hi, rtol)
+    return depth, _kind(mu), slope
 
 
 def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: int = 40,
                     depth_max_m: float = 0.05, rtol: float = 1e-3, growth: float = 1.5,
-                    warm_start: bool = False, progress=None):
+                    check_every: int = 10, progress=None, method: str | None = None):
     """Stability lobes: ``(critical depth (m) per speed, kind per speed)`` with kind in
     'hopf', 'flip', 'fold', 'none' (stable up to ``depth_max_m``, depth ``inf``).
 
-    Every speed is an independent :func:`critical_depth` search from ``depth_max_m / 1000``.
-    ``warm_start`` starts each walk at the previous speed's critical depth divided by
-    ``growth^2`` instead (about half the evaluations, but a flip island below that start is
-    missed: at low immersion a few speeds in a hundred then report the upper boundary).
-    ``progress(text)``, when given, hears of every speed done."""
+    A speed next to a Hopf boundary is found by continuation from it
+    (:func:`_continued_depth`, 3-4 evaluations of the spectral radius); the first speed and
+    those next to a flip boundary or to none are searched cold (:func:`critical_depth` from
+    the small-gain depth, 8-10 evaluations), since unstable flip bands (islands) can appear
+    below a boundary from one speed to the next. Every ``check_every``-th speed and the last
+    are also searched cold; if a check finds a lower boundary than the continuation, the
+    diagram has islands the continuation cannot follow, and every speed is searched cold.
+    ``check_every=1``: every speed cold. ``progress(text)``, when given, hears of every
+    speed done."""
     speeds = np.atleast_1d(np.asarray(speeds_rpm, float))
     depth = np.empty(speeds.shape)
     kinds = np.empty(speeds.shape, dtype="<U4")
-    cold = depth_max_m / 1000.0
-    start = cold
-    for i, n in enumerate(speeds):
-        setup = _speed_setup(system, n, cut, intervals_per_period)
-        depth[i], kinds[i] = _critical_depth(setup, depth_max_m, rtol, start, growth, cold)
-        if progress is not None:
-            progress(f"speed {i + 1} of {len(speeds)} ({n:.0f} rpm)")
-        if warm_start and np.isfinite(depth[i]):
-            start = depth[i] / growth ** 2
+    meth = chatter_method(method)
+    st = _structure(system)
+    cold = _cold_start(system, cut, depth_max_m)
+    check_every = max(int(check_every), 1)
+    continued = np.zeros(speeds.shape, bool)
+    slope, since_check, all_cold = 0.0, 0, check_every == 1
+    for i in range(len(speeds)):
+        speed = _at_speed(meth, st, speeds[i], cut, intervals_per_period)
+        if all_cold or i == 0 or kinds[i - 1] != "hopf":
+            depth[i], kinds[i] = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
+            slope, since_check = 0.0, 0
         else:
-            start = cold
+            guess = depth[i - 1]
+            if continued[i - 1]:  # linear extrapolation of the boundary
+                guess = min(max(2.0 * depth[i - 1] - depth[i - 2], depth[i - 1] / growth), depth[i - 1] * growth)
+            depth[i], kinds[i], slope = _continued_depth(speed, guess, slope, depth_max_m, rtol, growth)
+            continued[i] = True
+            since_check += 1
+            if since_check >= check_every or i == len(speeds) - 1:
+                a, k = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
+                since_check = 0
+                if not np.isclose(a, depth[i], rtol=4 * rtol, atol=0.0):
+                    all_cold = True
+                    depth[i], kinds[i], continued[i] = a, k, False
+                    for j in np.flatnonzero(continued):
+                        depth[j], kinds[j] = _critical_depth(_at_speed(meth, st, speeds[j], cut, intervals_per_period),
+                                                             depth_max_m, rtol, cold, growth, cold)
+                    continued[:] = False
+        if progress is not None:
+            progress(f"speed {i + 1} of {len(speeds)} ({speeds[i]:.0f} rpm)")
     return depth, kinds
 
 

@@ -157,3 +157,173 @@ def monodromy_reference(depth, sd: SDMap) -> np.ndarray:
         step[ns + r:, ns:ns + (m - 1) * r] = np.eye((m - 1) * r)
         phi = step @ phi
     return phi
+
+
+# --------------------------------------------------------------------------- full discretisation
+
+
+class FDMap(NamedTuple):
+    """Depth-independent parts of the full-discretisation map at one spindle speed (the
+    model is in :mod:`clampopt.checks.chatter`, eqs. (6)-(9)). All weights are per unit axial
+    depth; ``q = 2 r`` (the chip ``r`` and its rate ``r'`` at an interval's end)."""
+
+    e0: np.ndarray  # (2n, 2n) exp(A0 dt)
+    u_now: np.ndarray  # (m, 2n, q) weights of (r_i, dt r'_i) = v y_i
+    u_next: np.ndarray  # (m, 2n, q) weights of (r_(i+1), dt r'_(i+1)) = v y_(i+1)
+    u_del: np.ndarray  # (m, p, 2n, r) weights of the delayed samples s_(i-m+nodes[j])
+    nodes: np.ndarray  # (p,) int64, ascending: offsets of the delayed nodes from i - m
+    v: np.ndarray  # (q, 2n): (s, dt s') of the state, s = c_hat y
+    c_hat: np.ndarray  # (r, 2n)
+    engaged: np.ndarray  # (m,) bool: some tooth cuts in the interval
+
+
+@njit(cache=True)
+def _mul(out, coef, src, c0, c1, accumulate):
+    """``out[:, c0:c1] (+)= coef @ src[:, c0:c1]``, skipping the zeros of ``coef`` (``exp(A0 dt)``
+    of a modal system has four non-zeros a degree of freedom), the column loop innermost."""
+    for i in range(coef.shape[0]):
+        if not accumulate:
+            for c in range(c0, c1):
+                out[i, c] = 0.0
+        for j in range(coef.shape[1]):
+            cij = coef[i, j]
+            if cij != 0.0:
+                for c in range(c0, c1):
+                    out[i, c] += cij * src[j, c]
+
+
+@njit(cache=True)
+def _inverse(a):
+    """Inverse of a small matrix by Gauss-Jordan elimination with partial pivoting."""
+    n = a.shape[0]
+    w = a.copy()
+    inv = np.eye(n)
+    for col in range(n):
+        piv = col
+        for i in range(col + 1, n):
+            if abs(w[i, col]) > abs(w[piv, col]):
+                piv = i
+        if piv != col:
+            for c in range(n):
+                w[col, c], w[piv, c] = w[piv, c], w[col, c]
+                inv[col, c], inv[piv, c] = inv[piv, c], inv[col, c]
+        f = 1.0 / w[col, col]
+        for c in range(n):
+            w[col, c] *= f
+            inv[col, c] *= f
+        for i in range(n):
+            if i != col and w[i, col] != 0.0:
+                g = w[i, col]
+                for c in range(n):
+                    w[i, c] -= g * w[col, c]
+                    inv[i, c] -= g * inv[col, c]
+    return inv
+
+
+@njit(cache=True)
+def fd_monodromy(depth, fd):
+    """Monodromy matrix of the full-discretisation map at axial depth ``depth``: the state
+    ``z_i = (y_i, s_(i-1), ..., s_(i-L))`` with ``L = m - nodes[0]`` delayed samples, over one
+    tooth period; dimension ``2n + L r``. Per interval (eq. (9)),
+    ``(I - a U_next v) y_(i+1) = e0 y_i + a U_now v y_i - a sum_j U_del,j s_(i-m+nodes[j])``,
+    solved by the Woodbury identity (``U_next v`` has rank ``q``). Only the columns of
+    ``y_i`` that are not yet zero are carried: those of ``y_0`` and of the delayed samples
+    the intervals so far have read."""
+    e0, u_now, u_next, u_del, nodes, v, c_hat, engaged = fd
+    m = u_now.shape[0]
+    ns = e0.shape[0]
+    q = v.shape[0]
+    r = c_hat.shape[0]
+    p = nodes.shape[0]
+    lag = m - nodes[0]
+    d = ns + lag * r
+    s = np.zeros((m + 1, r, d))  # s_j = c_hat y_j of this period
+    y = np.zeros((ns, d))
+    b = np.zeros((ns, d))
+    vy = np.zeros((q, d))
+    corr = np.zeros((q, d))
+    for i in range(ns):
+        y[i, i] = 1.0
+    _mul(s[0], c_hat, y, 0, ns, False)
+    un = np.zeros((ns, q))
+    uw = np.zeros((ns, q))
+    w = np.zeros((ns, r))
+    lhs = np.zeros((q, q))
+    lo = d  # history columns lo..d-1 are in use
+    for k in range(m):
+        top = m - k - nodes[p - 1]  # the newest slot of z_0 this interval reads
+        if top >= 1:
+            lo = min(lo, ns + (top - 1) * r)
+        for c0, c1 in ((0, ns), (lo, d)):
+            _mul(b, e0, y, c0, c1, False)
+        if engaged[k]:
+            for i in range(ns):
+                for t in range(q):
+                    un[i, t] = depth * u_next[k, i, t]
+                    uw[i, t] = depth * u_now[k, i, t]
+            _mul(lhs, v, un, 0, q, False)  # I - v a U_next
+            for t in range(q):
+                for t2 in range(q):
+                    lhs[t, t2] = -lhs[t, t2]
+                lhs[t, t] += 1.0
+            small = _inverse(lhs)
+            for c0, c1 in ((0, ns), (lo, d)):
+                _mul(vy, v, y, c0, c1, False)
+                _mul(b, uw, vy, c0, c1, True)
+            for jn in range(p):
+                j = k - m + nodes[jn]
+                for i in range(ns):
+                    for t in range(r):
+                        w[i, t] = -depth * u_del[k, jn, i, t]
+                if j < 0:  # a sample of the previous period: slot -j of z_0
+                    col = ns + (-j - 1) * r
+                    for i in range(ns):
+                        for t in range(r):
+                            b[i, col + t] += w[i, t]
+                else:
+                    for c0, c1 in ((0, ns), (lo, d)):
+                        _mul(b, w, s[j], c0, c1, True)
+            for c0, c1 in ((0, ns), (lo, d)):
+                _mul(vy, v, b, c0, c1, False)
+                _mul(corr, small, vy, c0, c1, False)
+                _mul(b, un, corr, c0, c1, True)
+        y, b = b, y
+        for c0, c1 in ((0, ns), (lo, d)):
+            _mul(s[k + 1], c_hat, y, c0, c1, False)
+    phi = np.zeros((d, d))
+    phi[:ns] = y
+    for slot in range(1, lag + 1):  # slot of z_m holds s_(m - slot)
+        j = m - slot
+        if j >= 0:
+            phi[ns + (slot - 1) * r:ns + slot * r] = s[j]
+        else:  # older than this period: slot -j of z_0
+            for t in range(r):
+                phi[ns + (slot - 1) * r + t, ns + (-j - 1) * r + t] = 1.0
+    return phi
+
+
+def fd_monodromy_reference(depth, fd: FDMap) -> np.ndarray:
+    """The full-discretisation monodromy matrix as the product of the per-interval maps
+    ``z_(i+1) = T_i z_i`` (one (d, d) matrix an interval, the implicit step by a dense
+    solve instead of the Woodbury identity)."""
+    m, ns = fd.u_now.shape[:2]
+    r = fd.c_hat.shape[0]
+    lag = m - int(fd.nodes[0])
+    d = ns + lag * r
+    phi = np.eye(d)
+    for k in range(m):
+        step = np.zeros((d, d))
+        if fd.engaged[k]:
+            lhs = np.eye(ns) - depth * fd.u_next[k] @ fd.v
+            rhs = np.zeros((ns, d))
+            rhs[:, :ns] = fd.e0 + depth * fd.u_now[k] @ fd.v
+            for jn, node in enumerate(fd.nodes):  # s_(k-m+node) sits in slot m - node of z_k
+                slot = m - int(node)
+                rhs[:, ns + (slot - 1) * r:ns + slot * r] -= depth * fd.u_del[k, jn]
+            step[:ns] = np.linalg.solve(lhs, rhs)
+        else:
+            step[:ns, :ns] = fd.e0
+        step[ns:ns + r, :ns] = fd.c_hat  # the new slot 1: s_k = c_hat y_k
+        step[ns + r:, ns:ns + (lag - 1) * r] = np.eye((lag - 1) * r)  # the others one slot down
+        phi = step @ phi
+    return phi
