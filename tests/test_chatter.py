@@ -1,6 +1,8 @@
-"""Chatter stability (clampopt.checks.chatter, docs/model.md Section 6): the force law behind H, the closed-form interval
-averages, the B convention, and Insperger & Stépán's 1-DOF milling benchmark (zeroth-order
-semi-discretisation), with the Altintas–Budak zero-order minimum for comparison."""
+"""Chatter stability (clampopt.checks.chatter, docs/model.md Section 6.4): the force law behind H, the closed-form interval
+averages, the B convention, and Insperger & Stépán's 1-DOF milling benchmark by the full discretisation (the
+default, at the default 40 intervals) and by the zeroth-order semi-discretisation (200 intervals, the published
+resolution), the two methods against each other, the small-gain depth in closed form, the continued lobe search
+against the cold one, with the Altintas–Budak zero-order minimum for comparison."""
 
 import time
 
@@ -11,10 +13,13 @@ from scipy.optimize import minimize_scalar
 from clampopt.checks.chatter import (
     MillingCut,
     ModalSystem,
+    _structure,
     critical_depth,
     directional_average,
     directional_coefficients,
     monodromy_spectral_radius,
+    phi_functions,
+    small_gain_depth,
     stability_lobes,
     zero_order_min_depth,
 )
@@ -109,38 +114,111 @@ def test_callable_directional_matches_closed_form():
 
 @pytest.fixture(scope="module")
 def benchmark_depths():
+    """Critical depths of the benchmark: the zeroth-order SD at 100 and 200 intervals, the full
+    discretisation at the default 40 and at 80."""
     out = {}
     for rpm in PUBLISHED:
-        for m in (100, 200):
-            out[rpm, m] = critical_depth(TOOL_X, rpm, SLOT, m, DEPTH_MAX, rtol=1e-5, return_kind=True)
+        for method, m in (("sd0", 100), ("sd0", 200), ("fdm", 40), ("fdm", 80)):
+            out[method, rpm, m] = critical_depth(TOOL_X, rpm, SLOT, m, DEPTH_MAX, rtol=1e-5, return_kind=True,
+                                                 method=method)
     return out
 
 
+@pytest.mark.parametrize("method, m", [("fdm", 40), ("sd0", 200)])
 @pytest.mark.parametrize("rpm", sorted(PUBLISHED))
-def test_published_benchmark(benchmark_depths, rpm):
-    depth, kind = benchmark_depths[rpm, 200]
-    print(f"{rpm} rpm: {depth * 1e3:.4f} mm ({kind}), published {PUBLISHED[rpm] * 1e3:.3f} mm")
+def test_published_benchmark(benchmark_depths, rpm, method, m):
+    """Within 1 % of the published depths: the full discretisation at the default 40
+    intervals, the zeroth-order SD at the published 200."""
+    depth, kind = benchmark_depths[method, rpm, m]
+    print(f"{method} {m}: {rpm} rpm: {depth * 1e3:.4f} mm ({kind}), published {PUBLISHED[rpm] * 1e3:.3f} mm "
+          f"({(depth / PUBLISHED[rpm] - 1) * 100:+.2f} %)")
     assert depth == pytest.approx(PUBLISHED[rpm], rel=0.01)
     assert kind == "hopf"
-    rho, mu = monodromy_spectral_radius(TOOL_X, rpm, 0.99 * depth, SLOT, 200, return_eigenvalue=True)
-    assert rho < 1 < monodromy_spectral_radius(TOOL_X, rpm, 1.01 * depth, SLOT, 200)
+    rho, mu = monodromy_spectral_radius(TOOL_X, rpm, 0.99 * depth, SLOT, m, return_eigenvalue=True, method=method)
+    assert rho < 1 < monodromy_spectral_radius(TOOL_X, rpm, 1.01 * depth, SLOT, m, method=method)
 
 
-def test_convergence(benchmark_depths):
-    """Second-order convergence in the interval length: 100 -> 200 intervals changes the depth
-    by < 1 % from 8000 rpm up; at 5000 and 6000 rpm (6-7 natural periods per tooth period)
-    by ~1.9 % and ~1.3 %, a factor ~4 more than 200 -> 400."""
+def test_full_discretisation_converged_at_default_intervals(benchmark_depths):
+    """40 -> 80 intervals changes the full discretisation's depth by < 1 % at every speed
+    (measured 0.24 % at 5000 rpm, <= 0.06 % elsewhere), where the zeroth-order SD changes by
+    11.5 % at 5000 rpm (5.5 natural periods a tooth period: the delayed chip spans few
+    intervals a vibration, which the quintic interpolation follows and the mean of two
+    samples does not)."""
     for rpm in PUBLISHED:
-        a100, a200 = benchmark_depths[rpm, 100][0], benchmark_depths[rpm, 200][0]
+        a40, a80 = benchmark_depths["fdm", rpm, 40][0], benchmark_depths["fdm", rpm, 80][0]
+        change = abs(a80 - a40) / a40
+        print(f"{rpm} rpm: fdm 40 -> 80 intervals {change * 100:.3f} %")
+        assert change < 0.01
+    sd40 = critical_depth(TOOL_X, 5000, SLOT, 40, DEPTH_MAX, rtol=1e-5, method="sd0")
+    sd80 = critical_depth(TOOL_X, 5000, SLOT, 80, DEPTH_MAX, rtol=1e-5, method="sd0")
+    assert abs(sd80 - sd40) / sd40 > 0.05
+
+
+def test_full_discretisation_agrees_with_extrapolated_zeroth_order(benchmark_depths):
+    """Second method: the zeroth-order SD converges at second order (test below), so its
+    Richardson extrapolation ``(4 a_200 - a_100) / 3`` estimates the converged depth; the
+    full discretisation at 80 intervals agrees with it within 0.05 % at every speed
+    (measured <= 0.02 %)."""
+    for rpm in PUBLISHED:
+        rich = (4 * benchmark_depths["sd0", rpm, 200][0] - benchmark_depths["sd0", rpm, 100][0]) / 3
+        fdm = benchmark_depths["fdm", rpm, 80][0]
+        print(f"{rpm} rpm: fdm {fdm * 1e3:.5f} mm, extrapolated sd0 {rich * 1e3:.5f} mm")
+        assert fdm == pytest.approx(rich, rel=5e-4)
+
+
+def test_zeroth_order_convergence(benchmark_depths):
+    """The zeroth-order SD converges at second order in the interval length: 100 -> 200
+    intervals changes the depth by < 1 % from 8000 rpm up; at 5000 and 6000 rpm (6-7
+    natural periods per tooth period) by ~1.9 % and ~1.3 %, a factor ~4 more than 200 -> 400."""
+    for rpm in PUBLISHED:
+        a100, a200 = benchmark_depths["sd0", rpm, 100][0], benchmark_depths["sd0", rpm, 200][0]
         change = abs(a100 - a200) / a200
         print(f"{rpm} rpm: 100 -> 200 intervals {change * 100:.2f} %")
         assert change < (0.01 if rpm >= 8000 else 0.025)
         assert a100 > a200  # converges from above
-    a100, a200 = benchmark_depths[5000, 100][0], benchmark_depths[5000, 200][0]
-    a400 = critical_depth(TOOL_X, 5000, SLOT, 400, DEPTH_MAX, rtol=1e-5, depth_start_m=0.97 * a200, growth=1.05)
+    a100, a200 = benchmark_depths["sd0", 5000, 100][0], benchmark_depths["sd0", 5000, 200][0]
+    a400 = critical_depth(TOOL_X, 5000, SLOT, 400, DEPTH_MAX, rtol=1e-5, depth_start_m=0.97 * a200, growth=1.05,
+                          method="sd0")
     ratio = (a100 - a200) / (a200 - a400)
     print(f"5000 rpm: 400 intervals {a400 * 1e3:.4f} mm, error ratio {ratio:.2f}")
     assert 3.0 < ratio < 5.0
+
+
+def test_small_gain_depth_closed_form_and_bound():
+    """Eq. (10) for the 1-DOF benchmark in slotting: ``sup |H_xx| = (K_n + sqrt(K_t^2 + K_n^2)) / 2``
+    (one tooth in the cut, ``K_t sin cos + K_n sin^2``) and ``||G||_inf = 1 / (2 k zeta sqrt(1 - zeta^2))``,
+    so ``a_sg = 2 k zeta sqrt(1 - zeta^2) / (K_n + sqrt(K_t^2 + K_n^2))``; the cut is stable there at
+    every speed, and every critical depth lies above it."""
+    a_sg = small_gain_depth(TOOL_X, SLOT)
+    closed = 2 * STIFF * ZETA * np.sqrt(1 - ZETA**2) / (K_N + np.hypot(K_T, K_N))
+    assert a_sg == pytest.approx(closed, rel=1e-4)
+    for rpm in np.linspace(3000, 30000, 7):
+        assert monodromy_spectral_radius(TOOL_X, rpm, a_sg, SLOT, 40) < 1
+    depths, _ = stability_lobes(TOOL_X, np.linspace(3000, 30000, 60), SLOT, 40, DEPTH_MAX)
+    assert np.all(depths > a_sg)
+
+
+def test_phi_functions():
+    """The block exponential of eq. (8) for a scalar: ``phi_1 = (e^x - 1) / x``,
+    ``phi_2 = (e^x - 1 - x) / x^2``; and the speed weights from the eigen-decomposition of
+    ``A0`` equal those from the block exponential."""
+    x = -0.7
+    e = phi_functions(np.array([[x]]), 3)
+    assert e[0][0, 0] == pytest.approx(np.exp(x), rel=1e-14)
+    assert e[1][0, 0] == pytest.approx((np.exp(x) - 1) / x, rel=1e-13)
+    assert e[2][0, 0] == pytest.approx((np.exp(x) - 1 - x) / x**2, rel=1e-12)
+    from dataclasses import replace
+
+    system = ModalSystem.from_components(tool_x=(0.5, 30.0, 2e7), tool_y=(0.4, 25.0, 3e7),
+                                         workpiece_freqs_hz=[180.0, 420.0], workpiece_zetas=[0.02, 0.05],
+                                         workpiece_shapes=[[0.3, -0.1], [0.2, 0.4]])
+    st = _structure(system)
+    polys = ([1.0, 0.0, -3.0, 2.0], [0.0, 0.0, 0.5, 0.0, 0.0, 0.25], [0.0, 1.0])
+    for dt in (2e-5, 3e-4, 2e-3):  # |lambda dt| from 0.1 to 10: both branches of the scalar phi-functions
+        e0, w = st.exp_weights(dt, polys)
+        e0_ref, w_ref = replace(st, eig=None).exp_weights(dt, polys)
+        np.testing.assert_allclose(e0, e0_ref, atol=1e-11 * np.abs(e0_ref).max())
+        np.testing.assert_allclose(w, w_ref, atol=1e-11 * np.abs(w_ref).max())
 
 
 @pytest.mark.slow
@@ -204,13 +282,27 @@ def test_lowest_boundary_below_flip_islands():
     must report the lowest unstable depth (checked against a fine depth scan)."""
     cut = MillingCut.from_immersion(K_T, K_N, N_TEETH, 0.05, down_milling=False)
     speeds = np.linspace(5000, 20000, 200)[[7, 26, 45, 96, 181]]
-    depth, kind = stability_lobes(TOOL_X, speeds, cut, 40, 0.05)
+    depth, kind = stability_lobes(TOOL_X, speeds, cut, 40, 0.05, check_every=1)
     grid = np.geomspace(5e-5, 0.05, 800)
     for n, a, k in zip(speeds, depth, kind):
         rho = np.array([monodromy_spectral_radius(TOOL_X, n, g, cut, 40) for g in grid])
         first = grid[np.argmax(rho >= 1)]
         assert a == pytest.approx(first, rel=0.015), (n, a, first)
     assert "flip" in set(kind)
+
+
+def test_continued_lobes_equal_the_cold_search_with_islands():
+    """Low-immersion up milling, 200 speeds: the continued search (continuation from the
+    neighbouring speed, cold next to flip boundaries and at every 10th speed, all cold once a
+    check finds an island below the continued boundary) gives the cold search's lowest
+    boundary at every speed, islands included (measured: 65 flip boundaries; without the
+    checks 23 speeds would report the upper boundary)."""
+    cut = MillingCut.from_immersion(K_T, K_N, N_TEETH, 0.05, down_milling=False)
+    speeds = np.linspace(5000, 20000, 200)
+    cold, cold_kind = stability_lobes(TOOL_X, speeds, cut, 40, 0.05, check_every=1)
+    cont, cont_kind = stability_lobes(TOOL_X, speeds, cut, 40, 0.05)
+    np.testing.assert_allclose(cont, cold, rtol=5e-3)
+    assert np.sum(cold_kind == "flip") > 20
 
 
 # --------------------------------------------------------------------------- the fixtured example
@@ -278,3 +370,23 @@ def test_time_domain_decays_below_and_grows_above_the_critical_depth():
         per_tooth = regen[: (len(regen) // n) * n].reshape(-1, n).max(axis=1)
         growth[factor] = per_tooth[-10:].mean() / per_tooth[10:20].mean()
     assert growth[0.9] < 0.5 and growth[1.1] > 2.0
+
+
+@pytest.mark.slow
+def test_example_lobes_continued_equal_cold():
+    """The example's first pass (8 DOF), 200 speeds over 500-8000 rpm: the continued search
+    gives the cold search's boundary at every speed."""
+    from pathlib import Path
+
+    from clampopt.checks.chatter import cutting_point_system, milling_cut
+    from clampopt.io.config import load_config
+    from clampopt.model.response import pass_dynamics, pass_setup
+
+    case = load_config(Path(__file__).resolve().parents[1] / "configs" / "pocket.yaml")
+    setup = pass_setup(case, 1, spacing_m=0.1)
+    system = cutting_point_system(case, setup, pass_dynamics(case, setup, [6830, 4330]), 0)
+    speeds = np.linspace(500, 8000, 200)
+    cold, cold_kind = stability_lobes(system, speeds, milling_cut(case), 40, check_every=1)
+    cont, cont_kind = stability_lobes(system, speeds, milling_cut(case), 40)
+    np.testing.assert_allclose(cont, cold, rtol=5e-3)
+    assert np.all(np.isfinite(cold)) and cold.min() > small_gain_depth(system, milling_cut(case))

@@ -46,6 +46,8 @@ BAD = [
      "fixture.clamp_forces_n", "one force per clamp"),
     ("unknown element", lambda d: _contacts(d)[1].update(element="huge"),
      "fixture.contacts[1].element", "must be one of"),
+    ("unknown chatter method", lambda d: d["analysis"].update(chatter_method="sd1"),
+     "analysis.chatter_method", "chatter method 'sd1': use one of fdm, fdm1, sd0"),
 ]
 
 

@@ -8,7 +8,8 @@ import pytest
 import scipy.linalg
 from scipy.optimize import minimize
 
-from clampopt.kernels.chatter import SDMap, expm, expm_reference, monodromy, monodromy_reference
+from clampopt.kernels.chatter import (FDMap, SDMap, expm, expm_reference, fd_monodromy, fd_monodromy_reference,
+                                     monodromy, monodromy_reference)
 from clampopt.kernels.contact import series_force, series_normal_force, series_normal_force_reference
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 from clampopt.kernels.nonlinear import (ContactOutput, ContactParams, NonlinearStepping, NonlinearSystem,
@@ -369,6 +370,28 @@ def test_monodromy_matches_interval_product():
         for depth in (0.0, 2e-3):
             got = monodromy(depth, sd)
             ref = monodromy_reference(depth, sd)
+            assert rel_err(got, ref) < 1e-10
+        np.testing.assert_allclose(np.abs(np.linalg.eigvals(got)).max(), np.abs(np.linalg.eigvals(ref)).max(),
+                                   rtol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["fdm", "fdm1"])
+def test_fd_monodromy_matches_interval_product(method):
+    """The full-discretisation kernel (Woodbury step, only the live columns carried) equals
+    the product of the per-interval maps (dense solve), with intervals in and out of the cut."""
+    from clampopt.checks.chatter import CHATTER_METHODS, MillingCut, ModalSystem, _at_speed, _structure
+
+    osc = (0.5, 2 * 0.02 * np.sqrt(2e7 * 0.5), 2e7)
+    system = ModalSystem.from_components(tool_x=osc, tool_y=osc, workpiece_freqs_hz=[900.0], workpiece_zetas=[0.03],
+                                         workpiece_shapes=[[0.3], [-0.2]])
+    cut = MillingCut.from_immersion(6e8, 2e8, 3, 0.4, down_milling=True)
+    st = _structure(system)
+    for rpm, m in ((6000.0, 20), (9000.0, 7), (3000.0, 41)):
+        fd = _at_speed(CHATTER_METHODS.get(method), st, rpm, cut, m).speed_map
+        assert isinstance(fd, FDMap) and np.any(~fd.engaged) and np.any(fd.engaged)
+        for depth in (0.0, 2e-3):
+            got = fd_monodromy(depth, fd)
+            ref = fd_monodromy_reference(depth, fd)
             assert rel_err(got, ref) < 1e-10
         np.testing.assert_allclose(np.abs(np.linalg.eigvals(got)).max(), np.abs(np.linalg.eigvals(ref)).max(),
                                    rtol=1e-9)

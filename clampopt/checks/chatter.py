@@ -1,4 +1,4 @@
-"""Regenerative chatter stability of milling: zeroth-order semi-discretisation and lobes.
+"""Regenerative chatter stability of milling: full discretisation, semi-discretisation, lobes.
 
 Model (SI units throughout). Pass plane ``(x, y)``: ``x`` the feed direction, ``y`` normal to
 it, tooth angle ``phi_j(t) = Omega t + 2 pi (j-1)/N`` measured clockwise from ``+y``, tooth
@@ -39,6 +39,42 @@ the augmented matrix ``[[A_i, B_i], [0, 0]] dt``) (5). The discrete map of
 cut is asymptotically stable iff its spectral radius is below 1. Only the part ``s`` of the
 delayed state that the force sees (``s = U^T B^T q``, ``U`` a basis of the range of
 ``B^T``) is kept in ``z``: dimension ``2 n + m rank(B)``.
+
+Full discretisation (Ding, Zhu, Zhang & Ding, Int. J. Mach. Tools Manuf. 50 (2010) 502-509;
+the default, method 'fdm'). Written as ``y' = A0 y + a G(t) (s(t) - s(t - T))`` with the
+constant structure ``A0`` and ``G = [0; M^-1 B H U]`` (``H`` again averaged over each
+interval, ``G_i``), the variation of constants over interval ``i`` is exact,
+
+    y_(i+1) = e^(A0 dt) y_i + a int_0^dt e^(A0 (dt - u)) G_i (s(t_i + u) - s(t_i + u - T)) du,   (6)
+
+and only the chip is interpolated: the present one by the cubic Hermite polynomial through
+``s_i, s'_i, s_(i+1), s'_(i+1)`` (``s' = c_rate y`` is part of the state), the delayed one by
+the Lagrange polynomial through the six samples ``s_(i-m-2) .. s_(i-m+3)`` (quintic; the
+last ones, ``i - m + 3 <= i``, already of this period). With ``u = dt sigma`` every basis
+polynomial ``p(sigma)`` gives one weight
+
+    W_p = int_0^dt e^(A0 (dt - u)) p(u / dt) du = dt sum_k c_k k! phi_(k+1)(A0 dt),          (7)
+
+    phi_j(X) = int_0^1 e^(X (1 - sigma)) sigma^(j-1) / (j-1)! d sigma,                       (8)
+
+computed once per speed (from the eigen-decomposition of ``A0``); the depth enters only as
+the factor ``a``. The step is implicit in ``y_(i+1)`` through the present chip, a rank-2r
+correction solved by the Woodbury identity:
+
+    (I - a U_next,i v) y_(i+1) = e^(A0 dt) y_i + a U_now,i v y_i
+                                 - a sum_j W_(l_j) G_i s_(i-m+j),   v y = (s, dt s'),         (9)
+
+``U_now,i = [W_h00 G_i, W_h10 G_i]``, ``U_next,i = [W_h01 G_i, W_h11 G_i]``. The local error
+is O(dt^5) in the delayed chip and O(dt^5) in the present one: the critical depth converges
+at fourth order (the tests measure it against the zeroth-order method's second). 'fdm1' is
+Ding's first-order scheme (both chips linear). Dimension of the monodromy matrix
+``2 n + (m + 2) r``.
+
+Small-gain bound (the walk's cold start): with ``B = B U U^T`` the regenerative loop is
+``s = U^T G U * a (U^T H U) (s - s(. - T))``, whose L2 gain is at most
+``a sup_t ||U^T H(t) U|| 2 ||U^T G U||_inf``; the cut is stable at every speed for
+
+    a < 1 / (2 sup_t ||U^T H U|| ||U^T G U||_inf).                                          (10)
 """
 
 from __future__ import annotations
@@ -56,7 +92,13 @@ __all__ = [
     "ModalSystem",
     "directional_coefficients",
     "directional_average",
+    "CHATTER_METHODS",
+    "DEFAULT_METHOD",
+    "FullDiscretisation",
+    "ZerothOrderSemiDiscretisation",
+    "chatter_method",
     "monodromy_spectral_radius",
+    "small_gain_depth",
     "critical_depth",
     "stability_lobes",
     "zero_order_min_depth",
@@ -396,6 +438,7 @@ class FullDiscretisation:
 
     present: str
     nodes: tuple
+    label: str  # what the CLI calls it
 
     @property
     def min_intervals(self) -> int:
@@ -432,6 +475,7 @@ class ZerothOrderSemiDiscretisation:
     interval solved exactly (one exponential per interval and depth)."""
 
     min_intervals = 2
+    label = "zeroth-order semi-discretisation"
 
     def speed_map(self, st: _Structure, h, dt: float, engaged) -> SDMap:
         g = _coupling(st, h)
@@ -446,10 +490,11 @@ DEFAULT_METHOD = "fdm"
 
 CHATTER_METHODS.register(
     "fdm", "full discretisation, cubic Hermite present chip and quintic Lagrange delayed chip "
-    "(4th order; default)", aliases=("full-discretisation",))(FullDiscretisation("hermite", (-2, -1, 0, 1, 2, 3)))
+    "(4th order; default)", aliases=("full-discretisation",))(
+    FullDiscretisation("hermite", (-2, -1, 0, 1, 2, 3), "full discretisation, 4th order"))
 CHATTER_METHODS.register(
     "fdm1", "first-order full discretisation (Ding et al. 2010): both chips linear")(
-    FullDiscretisation("linear", (0, 1)))
+    FullDiscretisation("linear", (0, 1), "first-order full discretisation"))
 CHATTER_METHODS.register(
     "sd0", "zeroth-order semi-discretisation (Insperger & Stépán 2004), the cross-check",
     aliases=("semi-discretisation",))(ZerothOrderSemiDiscretisation())
@@ -476,7 +521,7 @@ class _Speed:
     def radius(self, depth_m: float):
         """(spectral radius, critical multiplier) of the monodromy matrix at ``depth_m``."""
         phi = self.method.monodromy(depth_m, self.speed_map)
-        ev = scipy.linalg.eigvals(phi, overwrite_a=True, check_finite=False)
+        ev = np.linalg.eigvals(phi)
         k = int(np.argmax(np.abs(ev)))
         return float(abs(ev[k])), complex(ev[k])
 
@@ -497,6 +542,7 @@ def _speed_setup(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_p
 
 _SECANT_SAFETY = 0.5
 _MIN_STEP = 0.02
+_NEAR = 0.05
 
 
 def _kind(mu: complex) -> str:
@@ -530,7 +576,8 @@ def small_gain_depth(system: ModalSystem, cut) -> float:
     the relative receptance at the cutting point; its gain is at most
     ``a sup_t ||U^T H U|| 2 ||U^T G U||_inf``, so the cut is stable for
     ``a < 1 / (2 sup_t ||U^T H U|| ||U^T G U||_inf)``. Both norms are sampled (``H`` at 4097
-    angles a tooth pitch, ``G`` at 161 frequencies across each resonance and 400 between)."""
+    angles a tooth pitch, ``G`` at 161 frequencies across each resonance and 400 between).
+    0 for a structure that is not asymptotically stable, inf for a cut that never engages."""
     n_teeth = cut.n_teeth if isinstance(cut, MillingCut) else int(cut[1])
     phi = np.linspace(0.0, TWO_PI / n_teeth, 4097)
     if isinstance(cut, MillingCut):
@@ -541,6 +588,8 @@ def small_gain_depth(system: ModalSystem, cut) -> float:
     h_sup = float(np.max(np.linalg.norm(st.u.T @ h @ st.u, ord=2, axis=(1, 2))))
     if h_sup == 0.0:
         return np.inf
+    if st.decay_rate_per_s >= 0.0:  # the structure alone is not asymptotically stable: no bound
+        return 0.0
     lam = np.linalg.eigvals(st.a0)
     lam = lam[lam.imag >= 0]
     w = [np.geomspace(max(np.abs(lam).min(), 1e-3) / 10, np.abs(lam).max() * 10, 400)]
@@ -591,7 +640,8 @@ def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, dep
     The walk is guided by the secant of ``rho(a)`` through the last two stable points: the
     next depth is the predicted crossing of ``rho = 1`` (times ``_SECANT_SAFETY``), at least
     ``_MIN_STEP`` and at most ``growth`` times the current depth, so the steps shrink where
-    ``rho`` approaches 1 (e.g. below a narrow flip island). A start that is already unstable
+    ``rho`` approaches 1 (e.g. below a narrow flip island); once the predicted crossing is
+    within ``_NEAR`` of the depth, the step aims just beyond it. A start that is already unstable
     (warm start from a neighbouring speed) is kept as a cap and the walk restarts at
     ``depth_cold_m``."""
     rho0 = speed.rho0
@@ -614,7 +664,11 @@ def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, dep
             slope = (r_lo - r_prev) / (lo - a_prev)
             step = lo * (growth - 1.0)
             if slope > 0:
-                step = min(step, max(_SECANT_SAFETY * (1.0 - r_lo) / slope, lo * _MIN_STEP))
+                ahead = (1.0 - r_lo) / slope  # the secant's crossing of rho = 1
+                if ahead < _NEAR * lo:  # close: aim just beyond it
+                    step = min(step, ahead * 1.02 + 0.45 * rtol * lo)
+                else:
+                    step = min(step, max(_SECANT_SAFETY * ahead, lo * _MIN_STEP))
             hi = min(lo + step, depth_max_m)
             if cap is not None and hi >= cap[0]:
                 hi, rho, mu = cap
@@ -831,6 +885,7 @@ class ChatterResult:
     spectral_radius: np.ndarray  # per position
     kind: tuple  # critical multiplier per position: 'hopf', 'flip', 'fold'
     intervals_per_period: int
+    method: str  # registered name in CHATTER_METHODS
 
     @property
     def max_spectral_radius(self) -> float:
@@ -841,10 +896,13 @@ class ChatterResult:
         return self.max_spectral_radius < 1.0
 
 
-def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | None = None) -> ChatterResult:
+def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | None = None,
+                 method: str | None = None) -> ChatterResult:
     """Spectral radius of the monodromy matrix at the operating point (spindle speed, axial
-    depth of the pass) at the start, middle and end of the pass (default)."""
+    depth of the pass) at the start, middle and end of the pass (default), by ``method``
+    (default: the configuration's ``analysis.chatter_method``)."""
     m = intervals_per_period or case.analysis.chatter_intervals
+    name = CHATTER_METHODS.canonical(method or case.analysis.chatter_method)
     n = setup.n_positions
     idx = np.array(sorted({0, n // 2, n - 1})) if positions is None else np.atleast_1d(np.asarray(positions, int))
     cut = milling_cut(case)
@@ -852,15 +910,17 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
     for p in idx:
         system = cutting_point_system(case, setup, dyn, int(p))
         r, mu = monodromy_spectral_radius(system, case.cutting.spindle_speed_rpm, setup.axial_depth_m, cut, m,
-                                          return_eigenvalue=True)
+                                          return_eigenvalue=True, method=name)
         rho.append(r)
         kinds.append(_kind(complex(mu)))
-    return ChatterResult(idx, np.array(rho), tuple(kinds), m)
+    return ChatterResult(idx, np.array(rho), tuple(kinds), m, name)
 
 
 def pass_lobes(case, setup, dyn, speeds_rpm, position_index: int = 0, intervals_per_period: int | None = None,
-               depth_max_m: float = 0.05, progress=None):
-    """Stability lobes of the cutter and the fixtured workpiece at one sampled position."""
+               depth_max_m: float = 0.05, progress=None, method: str | None = None):
+    """Stability lobes of the cutter and the fixtured workpiece at one sampled position
+    (:func:`stability_lobes`; ``method`` default: the configuration's)."""
     m = intervals_per_period or case.analysis.chatter_intervals
     system = cutting_point_system(case, setup, dyn, position_index)
-    return stability_lobes(system, speeds_rpm, milling_cut(case), m, depth_max_m=depth_max_m, progress=progress)
+    return stability_lobes(system, speeds_rpm, milling_cut(case), m, depth_max_m=depth_max_m, progress=progress,
+                           method=method or case.analysis.chatter_method)

@@ -10,7 +10,7 @@ import typer
 
 from clampopt.cli._common import (ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, fail, library_errors, load,
                                   parse_clamp_forces, registry_help, table, writing)
-from clampopt.registry import WORKPIECE_MODELS
+from clampopt.registry import CHATTER_METHODS, WORKPIECE_MODELS
 from clampopt.runs._common import resolve_pass, workpiece_model
 from clampopt.cli._progress import Progress, compile_notice
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate, simulate_stages
@@ -78,7 +78,8 @@ def print_simulate(run: SimulateRun) -> None:
         typer.echo(f"time domain: {len(td.time_s)} steps of {td.time_s[1] * 1e6:.1f} us over the pass; peak "
                    f"|d_z| {peak * 1e6:.2f} um ({settled * 1e6:.2f} um after 10 revolutions)")
     chat = run.chatter
-    typer.echo(f"chatter (semi-discretisation, {chat.intervals_per_period} intervals per tooth period): spectral "
+    typer.echo(f"chatter ({CHATTER_METHODS.get(chat.method).label} '{chat.method}', "
+               f"{chat.intervals_per_period} intervals per tooth period): spectral "
                f"radius {chat.max_spectral_radius:.4f} at {case.cutting.spindle_speed_rpm:g} rpm, "
                f"a_p {s.axial_depth_m * 1e3:g} mm: {'chatter-free' if chat.stable else 'CHATTERS'} "
                f"({', '.join(chat.kind)})")

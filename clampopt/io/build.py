@@ -17,7 +17,7 @@ from clampopt.model.dynamics import RayleighDamping, SpindleAxis
 from clampopt.model.fixture import Fixture, contact_frames
 from clampopt.model.geometry import Box, ToolPath, Workpiece
 from clampopt.model.contact_laws import MaterialPair
-from clampopt.registry import CONTACT_LAWS, CRITERIA, WORKPIECE_MODELS
+from clampopt.registry import CHATTER_METHODS, CONTACT_LAWS, CRITERIA, WORKPIECE_MODELS
 from clampopt.io.schema import UNIT_SUFFIXES, AnalysisSpec, BoxSpec, ConfigSpec, ContactSpec, DampingSpec, ElementSpec
 
 MM = 1e-3  # m
@@ -159,6 +159,7 @@ def build_analysis(a: AnalysisSpec) -> Analysis:
         modes=a.modes,
         revolutions=a.revolutions,
         friction_facets=a.friction_facets,
+        chatter_method=CHATTER_METHODS.canonical(a.chatter_method),
         chatter_intervals=a.chatter_intervals,
         lobes_min_rpm=a.lobes_min_rpm,
         lobes_max_rpm=a.lobes_max_rpm,

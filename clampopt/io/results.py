@@ -447,11 +447,14 @@ def write_chatter(parent: h5py.Group, ch, setup) -> None:
     put(g, "spectral_radius_at", ch.spectral_radius, "1")
     put(g, "kind", list(ch.kind), "", "critical multiplier: hopf (complex), flip (real < 0), fold (real > 0)")
     put(g, "intervals_per_period", ch.intervals_per_period, "1")
+    put(g, "method", ch.method, "", "discretisation (clampopt.registry.CHATTER_METHODS)")
 
 
-def write_lobes(parent: h5py.Group, speeds_rpm, lobes: dict) -> None:
+def write_lobes(parent: h5py.Group, speeds_rpm, lobes: dict, method: str, intervals_per_period: int) -> None:
     g = parent.create_group("lobes")
     put(g, "spindle_speed_rpm", speeds_rpm, "rpm")
+    put(g, "method", method, "", "discretisation (clampopt.registry.CHATTER_METHODS)")
+    put(g, "intervals_per_period", intervals_per_period, "1")
     for label, (depth, kind) in lobes.items():
         suffix = "" if label == "pass" else f"_{label}"
         put(g, f"critical_depth_m{suffix}", depth, "m", f"critical axial depth ({label}); inf: stable to 50 mm")

@@ -4,7 +4,7 @@ every field name, a description on every field).
 Types and ranges are checked here; physical checks (contact on the surface, inward normal,
 pocket inside the block, deterministic location) are in :mod:`clampopt.io.validate`; the
 conversion to SI is in :mod:`clampopt.io.build`. Named choices (``analysis.criterion``,
-``optimizer.method``, ``workpiece.model``) are validated against the registries of
+``optimizer.method``, ``workpiece.model``, ``analysis.chatter_method``) are validated against the registries of
 :mod:`clampopt.registry`, whose names are the only list of what is allowed. The spec keeps a
 name as written (an alias such as ``default`` stays ``default``); the SI objects carry the
 registered name.
@@ -19,7 +19,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from clampopt.registry import CONTACT_LAWS, CRITERIA, OPTIMIZERS, WORKPIECE_MODELS, Registry
+from clampopt.registry import CHATTER_METHODS, CONTACT_LAWS, CRITERIA, OPTIMIZERS, WORKPIECE_MODELS, Registry
 
 Vec3 = tuple[float, float, float]
 Direction = Literal["+x", "-x", "+y", "-y"]
@@ -39,6 +39,7 @@ CriterionName = Annotated[str, _registered(CRITERIA)]
 OptimizerName = Annotated[str, _registered(OPTIMIZERS)]
 WorkpieceModelName = Annotated[str, _registered(WORKPIECE_MODELS)]
 ContactLawName = Annotated[str, _registered(CONTACT_LAWS)]
+ChatterMethodName = Annotated[str, _registered(CHATTER_METHODS)]
 
 
 class Strict(BaseModel):
@@ -325,7 +326,12 @@ class AnalysisSpec(Strict):
     revolutions: int = Field(default=20, ge=1, le=1000, description="nonlinear simulation length in spindle revolutions")
     friction_facets: int = Field(default=8, ge=4, le=16, description="sides of the inscribed friction-cone "
                                  "polygon (restraint check)")
-    chatter_intervals: int = Field(default=40, ge=10, le=400, description="semi-discretisation intervals a tooth period")
+    chatter_method: ChatterMethodName = Field(default="fdm", description="discretisation of the regenerative "
+                                              "delay equation, a name in clampopt.registry.CHATTER_METHODS: fdm "
+                                              "(full discretisation, 4th order), fdm1 (first order), sd0 "
+                                              "(zeroth-order semi-discretisation)")
+    chatter_intervals: int = Field(default=40, ge=10, le=400, description="discretisation intervals a tooth period "
+                                   "(chatter and lobes)")
     lobes_min_rpm: float = Field(default=500.0, gt=0, description="stability lobes: lowest spindle speed")
     lobes_max_rpm: float = Field(default=8000.0, gt=0, description="stability lobes: highest spindle speed")
     lobes_speeds: int = Field(default=200, ge=2, le=5000, description="stability lobes: number of speeds")

@@ -92,7 +92,8 @@ class Analysis:
     modes: int  # rigid-body modes reported by the modal analysis
     revolutions: int  # nonlinear time-domain simulation length
     friction_facets: int  # inscribed friction-cone polygon of the restraint check
-    chatter_intervals: int  # semi-discretisation intervals a tooth period
+    chatter_method: str  # registered name in clampopt.registry.CHATTER_METHODS
+    chatter_intervals: int  # discretisation intervals a tooth period
     lobes_min_rpm: float
     lobes_max_rpm: float
     lobes_speeds: int

@@ -104,7 +104,8 @@ class SimulateRun:
                 results.write_nonlinear(f["simulate"], self.nonlinear, s)
             results.write_chatter(f["simulate"], self.chatter, s)
             if self.lobes is not None:
-                results.write_lobes(f["simulate"], self.lobes.speeds_rpm, self.lobes.curves)
+                results.write_lobes(f["simulate"], self.lobes.speeds_rpm, self.lobes.curves,
+                                    self.case.analysis.chatter_method, self.case.analysis.chatter_intervals)
         return Path(path)
 
     def plot(self, path: str | Path, cutting_force: bool = True) -> list[Path]:

@@ -232,6 +232,7 @@ CASES: list[Case] = [
     edit("normal-zero", "schema", "fixture.contacts[0].normal", [0, 0, 0]),
     edit("element-unknown", "schema", "fixture.contacts[0].element", "nosuch"),
     edit("criterion-unknown", "schema", "analysis.criterion", "bogus"),
+    edit("chatter-method-unknown", "schema", "analysis.chatter_method", "sd1"),
     edit("position-two", "schema", "fixture.contacts[0].position_mm", [1, 2]),
     edit("speed-negative", "schema", "cutting.spindle_speed_rpm", -2500),
     edit("section-list", "schema", "tool", [1, 2, 3]),
