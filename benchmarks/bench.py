@@ -10,10 +10,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+import clampopt  # noqa: E402,F401  first: one BLAS thread, as for the clampopt command (clampopt/__init__.py)
+import numpy as np  # noqa: E402
 
 from clampopt.io.config import load_config  # noqa: E402
 from clampopt.model.statics import solve_static, static_problem  # noqa: E402
@@ -124,25 +125,62 @@ def bench_certified(case) -> None:
                   f"{c.simulations} integrations, |F| {c.norm_n:.1f} N (fast optimum {run.linear.norm_n:.1f} N)")
 
 
-def bench_chatter_and_nonlinear(case) -> None:
-    from clampopt.checks.chatter import pass_chatter, pass_lobes
-    from clampopt.checks.nonlinear import simulate_nonlinear
+#: Insperger & Stépán's 1-DOF benchmark (tests/test_chatter.py): critical depth (m) at a/D = 1
+CHATTER_PUBLISHED = {5000: 0.411e-3, 6000: 0.355e-3, 8000: 0.678e-3, 10000: 0.323e-3, 15000: 0.387e-3}
+
+
+def bench_chatter(case) -> None:
+    """Chatter at the operating point and the 200-speed lobe diagram of pass 1 (8 DOF) for
+    each discretisation, with the spectral-radius evaluations counted; the 1-DOF benchmark's
+    errors and m -> 2m changes at the default intervals."""
+    from clampopt.checks import chatter as ch
     from clampopt.model.response import pass_dynamics, pass_setup
 
+    m = case.analysis.chatter_intervals
     setup = pass_setup(case, 1)
     dyn = pass_dynamics(case, setup, [6830, 4330])
-    pass_chatter(case, setup, dyn)  # JIT warm-up
-    t0 = time.perf_counter()
-    ch = pass_chatter(case, setup, dyn)
-    t_ch = time.perf_counter() - t0
+    system = ch.cutting_point_system(case, setup, dyn, 0)
     speeds = np.linspace(500, 8000, 200)
-    t0 = time.perf_counter()
-    pass_lobes(case, setup, dyn, speeds)
-    t_lobes = time.perf_counter() - t0
-    print("chatter (zeroth-order semi-discretisation, 40 intervals per tooth period, 8 DOF):")
-    print(f"  spectral radius at the operating point    {t_ch * 1e3 / len(ch.position_index):9.1f} ms a position "
-          f"(rho {ch.max_spectral_radius:.3f})")
-    print(f"  lobe diagram, 200 speeds                  {t_lobes:9.2f} s")
+    calls = [0]
+    radius = ch._Speed.radius
+
+    def counted(self, depth_m):
+        calls[0] += 1
+        return radius(self, depth_m)
+
+    print(f"chatter, pass 1 ({system.n_dof} DOF, {m} intervals per tooth period):")
+    ch._Speed.radius = counted
+    try:
+        for method, check_every, label in (("fdm", 10, "continued"), ("fdm", 1, "cold"), ("sd0", 10, "continued")):
+            ch.pass_chatter(case, setup, dyn, method=method)  # JIT warm-up
+            t_op = median_ms(lambda: ch.pass_chatter(case, setup, dyn, method=method), 5) / 3
+            times = []
+            for _ in range(3):
+                calls[0] = 0
+                t0 = time.perf_counter()
+                ch.stability_lobes(system, speeds, ch.milling_cut(case), m, check_every=check_every, method=method)
+                times.append(time.perf_counter() - t0)
+            print(f"  {method:4s}: radius at the operating point {t_op:6.2f} ms a position; lobe diagram, 200 speeds, "
+                  f"{label:9s} search: {statistics.median(times):5.2f} s median of 3 ({min(times):.2f}-"
+                  f"{max(times):.2f}), {calls[0] / len(speeds):.1f} evaluations a speed")
+    finally:
+        ch._Speed.radius = radius
+    slot = ch.MillingCut.from_immersion(6e8, 2e8, 2, 1.0, down_milling=True)
+    tool = ch.ModalSystem.single_dof(0.03993, 922.0, 0.011, "x")
+    print(f"chatter benchmark (1-DOF, a/D = 1; error against the published depth at {m} intervals, change {m} -> {2 * m}):")
+    for method in ("fdm", "fdm1", "sd0"):
+        cells = []
+        for rpm, pub in CHATTER_PUBLISHED.items():
+            a1, a2 = (ch.critical_depth(tool, rpm, slot, k, 5e-3, rtol=1e-6, method=method) for k in (m, 2 * m))
+            cells.append(f"{rpm}: {(a1 / pub - 1) * 100:+6.2f} % / {abs(a2 / a1 - 1) * 100:5.2f} %")
+        print(f"  {method:4s} " + "; ".join(cells))
+
+
+def bench_nonlinear(case) -> None:
+    from clampopt.checks.nonlinear import simulate_nonlinear
+    from clampopt.model.response import pass_setup
+
+    setup = pass_setup(case, 1)
     simulate_nonlinear(case, setup, 0, [6830, 4330])  # JIT warm-up
     t0 = time.perf_counter()
     res = simulate_nonlinear(case, setup, 0, [6830, 4330])
@@ -230,12 +268,16 @@ def main() -> None:
     if "--restraint" in sys.argv:
         bench_restraint()
         return
+    if "--chatter" in sys.argv:
+        bench_chatter(case)
+        return
     bench_static(case)
     bench_modal(case)
     bench_simulate(case)
     bench_stability_and_optimize(case)
     bench_restraint()
-    bench_chatter_and_nonlinear(case)
+    bench_chatter(case)
+    bench_nonlinear(case)
     print("(the 480-pass study: `make bench-study`, about 20 minutes)")
 
 

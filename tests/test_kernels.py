@@ -357,28 +357,15 @@ def test_expm_matches_reference_and_scipy(scale):
     assert rel_err(expm(np.zeros((4, 4))), np.eye(4)) < 1e-15
 
 
-def test_monodromy_matches_interval_product():
-    from clampopt.checks.chatter import MillingCut, ModalSystem, _speed_setup
-
-    osc = (0.5, 2 * 0.02 * np.sqrt(2e7 * 0.5), 2e7)
-    system = ModalSystem.from_components(tool_x=osc, tool_y=osc, workpiece_freqs_hz=[900.0], workpiece_zetas=[0.03],
-                                         workpiece_shapes=[[0.3], [-0.2]])
-    cut = MillingCut.from_immersion(6e8, 2e8, 3, 0.4, down_milling=True)
-    for rpm, m in ((6000.0, 20), (9000.0, 7)):
-        sd = _speed_setup(system, rpm, cut, m)
-        assert isinstance(sd, SDMap) and np.any(~sd.engaged) and np.any(sd.engaged)
-        for depth in (0.0, 2e-3):
-            got = monodromy(depth, sd)
-            ref = monodromy_reference(depth, sd)
-            assert rel_err(got, ref) < 1e-10
-        np.testing.assert_allclose(np.abs(np.linalg.eigvals(got)).max(), np.abs(np.linalg.eigvals(ref)).max(),
-                                   rtol=1e-9)
+#: each chatter discretisation's map type: its compiled monodromy kernel and numpy reference
+CHATTER_KERNELS = {SDMap: (monodromy, monodromy_reference), FDMap: (fd_monodromy, fd_monodromy_reference)}
 
 
-@pytest.mark.parametrize("method", ["fdm", "fdm1"])
-def test_fd_monodromy_matches_interval_product(method):
-    """The full-discretisation kernel (Woodbury step, only the live columns carried) equals
-    the product of the per-interval maps (dense solve), with intervals in and out of the cut."""
+@pytest.mark.parametrize("method", ["sd0", "fdm", "fdm1"])
+def test_monodromy_matches_interval_product(method):
+    """Each discretisation's compiled monodromy kernel equals the product of its per-interval
+    maps (the numpy reference; for the full discretisation a dense solve instead of the
+    Woodbury step, every column instead of the live ones), with intervals in and out of the cut."""
     from clampopt.checks.chatter import CHATTER_METHODS, MillingCut, ModalSystem, _at_speed, _structure
 
     osc = (0.5, 2 * 0.02 * np.sqrt(2e7 * 0.5), 2e7)
@@ -387,11 +374,12 @@ def test_fd_monodromy_matches_interval_product(method):
     cut = MillingCut.from_immersion(6e8, 2e8, 3, 0.4, down_milling=True)
     st = _structure(system)
     for rpm, m in ((6000.0, 20), (9000.0, 7), (3000.0, 41)):
-        fd = _at_speed(CHATTER_METHODS.get(method), st, rpm, cut, m).speed_map
-        assert isinstance(fd, FDMap) and np.any(~fd.engaged) and np.any(fd.engaged)
+        speed_map = _at_speed(CHATTER_METHODS.get(method), st, rpm, cut, m).speed_map
+        assert np.any(~speed_map.engaged) and np.any(speed_map.engaged)
+        kernel, reference = CHATTER_KERNELS[type(speed_map)]
         for depth in (0.0, 2e-3):
-            got = fd_monodromy(depth, fd)
-            ref = fd_monodromy_reference(depth, fd)
+            got = kernel(depth, speed_map)
+            ref = reference(depth, speed_map)
             assert rel_err(got, ref) < 1e-10
         np.testing.assert_allclose(np.abs(np.linalg.eigvals(got)).max(), np.abs(np.linalg.eigvals(ref)).max(),
                                    rtol=1e-9)

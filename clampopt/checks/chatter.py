@@ -64,11 +64,15 @@ correction solved by the Woodbury identity:
     (I - a U_next,i v) y_(i+1) = e^(A0 dt) y_i + a U_now,i v y_i
                                  - a sum_j W_(l_j) G_i s_(i-m+j),   v y = (s, dt s'),         (9)
 
-``U_now,i = [W_h00 G_i, W_h10 G_i]``, ``U_next,i = [W_h01 G_i, W_h11 G_i]``. The local error
-is O(dt^5) in the delayed chip and O(dt^5) in the present one: the critical depth converges
-at fourth order (the tests measure it against the zeroth-order method's second). 'fdm1' is
-Ding's first-order scheme (both chips linear). Dimension of the monodromy matrix
-``2 n + (m + 2) r``.
+``U_now,i = [W_h00 G_i, W_h10 G_i]``, ``U_next,i = [W_h01 G_i, W_h11 G_i]``. The interpolation
+errors are O(dt^4) (present chip) and O(dt^6) (delayed chip) in an interval: the error that
+dominates the zeroth- and first-order methods where a vibration spans few intervals (the
+delayed chip taken constant or linear) is gone, and what remains converges at second order
+(the interval averages of ``H``; the chip's kinks at tooth entry and exit) with a small
+constant (measured on the benchmark: 0.24 % from
+40 to 80 intervals at 5000 rpm against 11.5 % for the zeroth order, ratio ~4 per halving at
+15000 rpm). 'fdm1' is Ding's first-order scheme (both chips linear). Dimension of the
+monodromy matrix ``2 n + (m + 2) r``.
 
 Small-gain bound (the walk's cold start): with ``B = B U U^T`` the regenerative loop is
 ``s = U^T G U * a (U^T H U) (s - s(. - T))``, whose L2 gain is at most
@@ -489,9 +493,8 @@ class ZerothOrderSemiDiscretisation:
 DEFAULT_METHOD = "fdm"
 
 CHATTER_METHODS.register(
-    "fdm", "full discretisation, cubic Hermite present chip and quintic Lagrange delayed chip "
-    "(4th order; default)", aliases=("full-discretisation",))(
-    FullDiscretisation("hermite", (-2, -1, 0, 1, 2, 3), "full discretisation, 4th order"))
+    "fdm", "full discretisation, cubic Hermite present chip and quintic Lagrange delayed chip (default)",
+    aliases=("full-discretisation",))(FullDiscretisation("hermite", (-2, -1, 0, 1, 2, 3), "full discretisation"))
 CHATTER_METHODS.register(
     "fdm1", "first-order full discretisation (Ding et al. 2010): both chips linear")(
     FullDiscretisation("linear", (0, 1), "first-order full discretisation"))
@@ -532,12 +535,6 @@ def _at_speed(method, st: _Structure, spindle_speed_rpm: float, cut, intervals_p
         raise ValueError(f"intervals_per_period {m}: this method needs at least {method.min_intervals}")
     h, dt, engaged = _interval_averages(spindle_speed_rpm, cut, m)
     return _Speed(method, method.speed_map(st, h, dt, engaged), float(np.exp(st.decay_rate_per_s * dt * m)))
-
-
-def _speed_setup(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int) -> SDMap:
-    """The zeroth-order semi-discretisation's map at one speed (:class:`SDMap`)."""
-    return _at_speed(CHATTER_METHODS.get("sd0"), _structure(system), spindle_speed_rpm, cut,
-                     intervals_per_period).speed_map
 
 
 _SECANT_SAFETY = 0.5
@@ -633,6 +630,16 @@ def _refine(speed: _Speed, lo, r_lo, hi, r_hi, mu_hi, rtol):
     return 0.5 * (lo + hi), mu_hi, (r_hi - r_lo) / (hi - lo) if hi > lo else 0.0
 
 
+def _first_look(speed: _Speed, depth_m, depth_max_m):
+    """``(a, rho, mu)`` at ``a = min(depth_m, depth_max_m)``, after checking that the
+    structure alone (depth 0) is asymptotically stable (else ValueError)."""
+    if speed.rho0 >= 1.0 - 1e-9:
+        raise ValueError(f"the structure alone is not asymptotically stable (rho = {speed.rho0:.6g} at depth 0)")
+    a = min(depth_m, depth_max_m)
+    rho, mu = speed.radius(a)
+    return a, rho, mu
+
+
 def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, depth_cold_m=None):
     """Lowest depth with spectral radius >= 1 (bracket walk up from ``depth_start_m``, then
     :func:`_refine`); ``(inf, 'none')`` when stable up to ``depth_max_m``.
@@ -644,11 +651,8 @@ def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, dep
     within ``_NEAR`` of the depth, the step aims just beyond it. A start that is already unstable
     (warm start from a neighbouring speed) is kept as a cap and the walk restarts at
     ``depth_cold_m``."""
+    a, rho, mu = _first_look(speed, depth_start_m, depth_max_m)
     rho0 = speed.rho0
-    if rho0 >= 1.0 - 1e-9:
-        raise ValueError(f"the structure alone is not asymptotically stable (rho = {rho0:.6g} at depth 0)")
-    a = min(depth_start_m, depth_max_m)
-    rho, mu = speed.radius(a)
     cap = None
     if rho >= 1.0 and depth_cold_m is not None and depth_cold_m < a:
         cap = (a, rho, mu)
@@ -721,12 +725,8 @@ def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, gro
     unstable band born between the two speeds is missed: :func:`stability_lobes` checks for
     that). Returns ``(depth, kind, slope)``; ``(inf, 'none', 0)`` when stable up to
     ``depth_max_m``."""
-    rho0 = speed.rho0
-    if rho0 >= 1.0 - 1e-9:
-        raise ValueError(f"the structure alone is not asymptotically stable (rho = {rho0:.6g} at depth 0)")
-    a = min(guess_m, depth_max_m)
-    rho, mu = speed.radius(a)
-    slope = slope_per_m if slope_per_m > 0 else (rho - rho0) / a
+    a, rho, mu = _first_look(speed, guess_m, depth_max_m)
+    slope = slope_per_m if slope_per_m > 0 else (rho - speed.rho0) / a
     lo = hi = None
     if rho < 1.0:
         lo, r_lo = a, rho

@@ -327,9 +327,11 @@ class AnalysisSpec(Strict):
     friction_facets: int = Field(default=8, ge=4, le=16, description="sides of the inscribed friction-cone "
                                  "polygon (restraint check)")
     chatter_method: ChatterMethodName = Field(default="fdm", description="discretisation of the regenerative "
-                                              "delay equation, a name in clampopt.registry.CHATTER_METHODS: fdm "
-                                              "(full discretisation, 4th order), fdm1 (first order), sd0 "
-                                              "(zeroth-order semi-discretisation)")
+                                              "delay equation (chatter and lobes), a name in "
+                                              "clampopt.registry.CHATTER_METHODS: fdm (full discretisation, cubic "
+                                              "Hermite present and quintic Lagrange delayed chip), fdm1 (Ding's "
+                                              "first-order full discretisation), sd0 (zeroth-order "
+                                              "semi-discretisation, the cross-check)")
     chatter_intervals: int = Field(default=40, ge=10, le=400, description="discretisation intervals a tooth period "
                                    "(chatter and lobes)")
     lobes_min_rpm: float = Field(default=500.0, gt=0, description="stability lobes: lowest spindle speed")
