@@ -87,6 +87,28 @@ def test_simulate_first_pass(pocket, tmp_path):
     assert (tmp_path / "cutting_force.png").exists() and (tmp_path / "contact_motion.png").exists()
 
 
+
+def test_simulate_lobes_by_both_methods(pocket_dict, tmp_path):
+    """``simulate --lobes`` at 12 speeds with the configured method: the file records the
+    method, the intervals and the speed below which they resolve the 1200 Hz tool mode less
+    than 6 times a period (``6 x 1200 Hz x 60 / (4 flutes x 40)`` = 2700 rpm); the zeroth-order
+    cross-check (not resolved at 40 intervals) agrees within 20 % everywhere and 3 % at the lowest depth."""
+    curves = {}
+    for method in ("fdm", "sd0"):
+        case = case_from(variant(pocket_dict, lambda d: d["analysis"].update(
+            chatter_method=method, lobes_min_rpm=4000, lobes_max_rpm=8000, lobes_speeds=12)))
+        run = run_simulate(case, 480, PAPER_LAST, lobes=True)
+        path = run.write(tmp_path / f"sim_{method}.h5")
+        with h5py.File(path) as f:
+            g = f["simulate/lobes"]
+            assert g["method"][()].decode() == method and g["intervals_per_period"][()] == 40
+            assert g["resolved_min_rpm"][()] == pytest.approx(2700.0, rel=1e-3)
+            assert g["critical_depth_m"].attrs["units"] == "m" and f["simulate/chatter/method"][()].decode() == method
+            curves[method] = g["critical_depth_m"][()], g["critical_depth_m_first"][()]
+    for fdm, sd0 in zip(*curves.values()):
+        np.testing.assert_allclose(sd0, fdm, rtol=0.2)  # sd0 at 40 intervals is up to 18 % off (docs/model.md 6.4)
+        assert sd0.min() == pytest.approx(fdm.min(), rel=0.03)  # measured 1.6 % at these 12 speeds
+
 def test_pass_ranges(pocket):
     assert parse_pass_range(pocket, "all") == list(range(1, 481))
     assert parse_pass_range(pocket, "2-4") == [2, 3, 4]

@@ -111,6 +111,7 @@ __all__ = [
     "milling_cut",
     "pass_chatter",
     "pass_lobes",
+    "resolved_min_speed_rpm",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -914,6 +915,21 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
         rho.append(r)
         kinds.append(_kind(complex(mu)))
     return ChatterResult(idx, np.array(rho), tuple(kinds), m, name)
+
+
+#: intervals a period of the fastest mode below which lobes are not resolved (measured on the
+#: example, 'fdm' at 40 intervals against 160: above 3000 rpm (>= 6.7 a period of the 1200 Hz
+#: tool mode) the depths agree within 0.9 %, between 1500 and 3000 rpm within 8.8 %, near
+#: 1000 rpm (2.2 a period) they are 51 % off; the benchmark at 5000 rpm, 7.2 a period: 0.24 %)
+RESOLVED_INTERVALS_PER_PERIOD = 6
+
+
+def resolved_min_speed_rpm(system: ModalSystem, n_teeth: int, intervals_per_period: int) -> float:
+    """The lowest spindle speed at which the intervals give ``RESOLVED_INTERVALS_PER_PERIOD``
+    a period of the system's fastest mode: ``n = 6 f_max 60 / (N m)``. Below it a vibration of
+    that mode spans fewer intervals and the lobes need more of them."""
+    f_max_hz = float(np.max(np.abs(np.linalg.eigvals(_structure(system).a0)))) / TWO_PI
+    return RESOLVED_INTERVALS_PER_PERIOD * f_max_hz * 60.0 / (n_teeth * intervals_per_period)
 
 
 def pass_lobes(case, setup, dyn, speeds_rpm, position_index: int = 0, intervals_per_period: int | None = None,

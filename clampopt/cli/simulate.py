@@ -89,6 +89,9 @@ def print_simulate(run: SimulateRun) -> None:
         typer.echo(f"lobes over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
                    f"{lowest * 1e3:.2f} mm; at the operating speed {at_op * 1e3:.2f} mm "
                    f"(a_p {s.axial_depth_m * 1e3:g} mm)")
+        if speeds[0] < run.lobes.resolved_min_rpm:
+            typer.echo(f"  below {run.lobes.resolved_min_rpm:.0f} rpm the {case.analysis.chatter_intervals} intervals give "
+                       "fewer than 6 a period of the fastest mode: raise analysis.chatter_intervals for lobes there")
     if run.nonlinear is not None:
         print_nonlinear(case, run.nonlinear, s)
 

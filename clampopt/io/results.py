@@ -450,12 +450,15 @@ def write_chatter(parent: h5py.Group, ch, setup) -> None:
     put(g, "method", ch.method, "", "discretisation (clampopt.registry.CHATTER_METHODS)")
 
 
-def write_lobes(parent: h5py.Group, speeds_rpm, lobes: dict, method: str, intervals_per_period: int) -> None:
+def write_lobes(parent: h5py.Group, lobes, method: str, intervals_per_period: int) -> None:
+    """``lobes``: :class:`clampopt.runs.simulate.Lobes`."""
     g = parent.create_group("lobes")
-    put(g, "spindle_speed_rpm", speeds_rpm, "rpm")
+    put(g, "spindle_speed_rpm", lobes.speeds_rpm, "rpm")
     put(g, "method", method, "", "discretisation (clampopt.registry.CHATTER_METHODS)")
     put(g, "intervals_per_period", intervals_per_period, "1")
-    for label, (depth, kind) in lobes.items():
+    put(g, "resolved_min_rpm", lobes.resolved_min_rpm, "rpm",
+        "below it the intervals give fewer than 6 a period of the fastest mode: raise analysis.chatter_intervals")
+    for label, (depth, kind) in lobes.curves.items():
         suffix = "" if label == "pass" else f"_{label}"
         put(g, f"critical_depth_m{suffix}", depth, "m", f"critical axial depth ({label}); inf: stable to 50 mm")
         put(g, f"kind{suffix}", list(kind), "", "hopf or flip (period doubling) boundary")

@@ -38,6 +38,7 @@ class Lobes:
 
     speeds_rpm: np.ndarray
     curves: dict  # label -> (critical_depth_m, kind)
+    resolved_min_rpm: float  # below it the intervals give < 6 a period of the fastest mode (this pass)
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,8 @@ class SimulateRun:
                 results.write_nonlinear(f["simulate"], self.nonlinear, s)
             results.write_chatter(f["simulate"], self.chatter, s)
             if self.lobes is not None:
-                results.write_lobes(f["simulate"], self.lobes.speeds_rpm, self.lobes.curves,
-                                    self.case.analysis.chatter_method, self.case.analysis.chatter_intervals)
+                results.write_lobes(f["simulate"], self.lobes, self.case.analysis.chatter_method,
+                                    self.case.analysis.chatter_intervals)
         return Path(path)
 
     def plot(self, path: str | Path, cutting_force: bool = True) -> list[Path]:
@@ -163,7 +164,7 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
     """Lobes of this pass, and of the first and last pass when they differ from it, over the
     configuration's speed range (``analysis.lobes_min_rpm .. lobes_max_rpm``). ``progress``:
     see :func:`run_simulate`."""
-    from clampopt.checks.chatter import pass_lobes
+    from clampopt.checks.chatter import cutting_point_system, pass_lobes, resolved_min_speed_rpm
 
     p = progress or _Silent()
     an = case.analysis
@@ -176,7 +177,9 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
             curves[label] = pass_lobes(case, o_setup, sim.pass_dynamics(case, o_setup, clamp_forces_n), speeds,
                                        progress=lambda t, o=other: p.note(f"lobes of pass {o}: {t}"))
             p.step(f"lobes of pass {other}")
-    return Lobes(speeds, curves)
+    resolved = resolved_min_speed_rpm(cutting_point_system(case, setup, dyn, 0), case.cutting.flutes,
+                                      an.chatter_intervals)
+    return Lobes(speeds, curves, resolved)
 
 
 class _Silent:
