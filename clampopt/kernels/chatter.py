@@ -228,7 +228,8 @@ def fd_monodromy(depth, fd):
     ``(I - a U_next v) y_(i+1) = e0 y_i + a U_now v y_i - a sum_j U_del,j s_(i-m+nodes[j])``,
     solved by the Woodbury identity (``U_next v`` has rank ``q``). Only the columns of
     ``y_i`` that are not yet zero are carried: those of ``y_0`` and of the delayed samples
-    the intervals so far have read."""
+    the intervals so far have read, which with the slots stored oldest first (internally)
+    are one leading block of columns."""
     e0, u_now, u_next, u_del, nodes, v, c_hat, engaged = fd
     m = u_now.shape[0]
     ns = e0.shape[0]
@@ -237,7 +238,7 @@ def fd_monodromy(depth, fd):
     p = nodes.shape[0]
     lag = m - nodes[0]
     d = ns + lag * r
-    s = np.zeros((m + 1, r, d))  # s_j = c_hat y_j of this period
+    s = np.zeros((m + 1, r, d))  # s_j = c_hat y_j of this period (internal column order)
     y = np.zeros((ns, d))
     b = np.zeros((ns, d))
     vy = np.zeros((q, d))
@@ -249,13 +250,12 @@ def fd_monodromy(depth, fd):
     uw = np.zeros((ns, q))
     w = np.zeros((ns, r))
     lhs = np.zeros((q, q))
-    lo = d  # history columns lo..d-1 are in use
+    hi = ns  # columns 0..hi-1 are in use; slot l of z_0 is internal column ns + (lag - l) r
     for k in range(m):
         top = m - k - nodes[p - 1]  # the newest slot of z_0 this interval reads
         if top >= 1:
-            lo = min(lo, ns + (top - 1) * r)
-        for c0, c1 in ((0, ns), (lo, d)):
-            _mul(b, e0, y, c0, c1, False)
+            hi = max(hi, ns + (lag - top + 1) * r)
+        _mul(b, e0, y, 0, hi, False)
         if engaged[k]:
             for i in range(ns):
                 for t in range(q):
@@ -267,38 +267,43 @@ def fd_monodromy(depth, fd):
                     lhs[t, t2] = -lhs[t, t2]
                 lhs[t, t] += 1.0
             small = _inverse(lhs)
-            for c0, c1 in ((0, ns), (lo, d)):
-                _mul(vy, v, y, c0, c1, False)
-                _mul(b, uw, vy, c0, c1, True)
+            _mul(vy, v, y, 0, hi, False)
+            _mul(b, uw, vy, 0, hi, True)
             for jn in range(p):
                 j = k - m + nodes[jn]
                 for i in range(ns):
                     for t in range(r):
                         w[i, t] = -depth * u_del[k, jn, i, t]
                 if j < 0:  # a sample of the previous period: slot -j of z_0
-                    col = ns + (-j - 1) * r
+                    col = ns + (lag + j) * r
                     for i in range(ns):
                         for t in range(r):
                             b[i, col + t] += w[i, t]
                 else:
-                    for c0, c1 in ((0, ns), (lo, d)):
-                        _mul(b, w, s[j], c0, c1, True)
-            for c0, c1 in ((0, ns), (lo, d)):
-                _mul(vy, v, b, c0, c1, False)
-                _mul(corr, small, vy, c0, c1, False)
-                _mul(b, un, corr, c0, c1, True)
+                    _mul(b, w, s[j], 0, hi, True)
+            _mul(vy, v, b, 0, hi, False)
+            _mul(corr, small, vy, 0, hi, False)
+            _mul(b, un, corr, 0, hi, True)
         y, b = b, y
-        for c0, c1 in ((0, ns), (lo, d)):
-            _mul(s[k + 1], c_hat, y, c0, c1, False)
+        _mul(s[k + 1], c_hat, y, 0, hi, False)
     phi = np.zeros((d, d))
-    phi[:ns] = y
-    for slot in range(1, lag + 1):  # slot of z_m holds s_(m - slot)
-        j = m - slot
-        if j >= 0:
-            phi[ns + (slot - 1) * r:ns + slot * r] = s[j]
-        else:  # older than this period: slot -j of z_0
+    for slot in range(lag + 1):  # the columns in the documented order: y_0, then slot 1, 2, ...
+        c_int = 0 if slot == 0 else ns + (lag - slot) * r
+        c_ext = 0 if slot == 0 else ns + (slot - 1) * r
+        width = ns if slot == 0 else r
+        for c in range(width):
+            for i in range(ns):
+                phi[i, c_ext + c] = y[i, c_int + c]
+            for row in range(1, lag + 1):  # slot ``row`` of z_m holds s_(m - row)
+                j = m - row
+                if j >= 0:
+                    for t in range(r):
+                        phi[ns + (row - 1) * r + t, c_ext + c] = s[j, t, c_int + c]
+    for row in range(1, lag + 1):  # older than this period: slot -j of z_0
+        j = m - row
+        if j < 0:
             for t in range(r):
-                phi[ns + (slot - 1) * r + t, ns + (-j - 1) * r + t] = 1.0
+                phi[ns + (row - 1) * r + t, ns + (-j - 1) * r + t] = 1.0
     return phi
 
 
