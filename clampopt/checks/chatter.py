@@ -540,7 +540,7 @@ def _at_speed(method, st: _Structure, spindle_speed_rpm: float, cut, intervals_p
 
 _SECANT_SAFETY = 0.5
 _MIN_STEP = 0.02
-_NEAR = 0.05
+_NEAR = 0.1
 
 
 def _kind(mu: complex) -> str:
@@ -720,7 +720,7 @@ def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, gro
     """Critical depth by continuation from a neighbouring speed: ``rho`` at ``guess_m`` (the
     boundary extrapolated from the neighbours), then Newton steps on ``rho(a) = 1`` with the
     neighbour's slope ``d rho / d a`` (then the secant of the last two points), each aimed
-    ``0.45 rtol`` plus 2 % of the step beyond the predicted crossing so that it closes the
+    ``0.45 rtol`` beyond the predicted crossing so that it closes the
     bracket, at most a factor ``growth`` at a time; then :func:`_refine`. Everything below the
     stable end of the bracket is taken to be stable, as it was at the neighbouring speed (an
     unstable band born between the two speeds is missed: :func:`stability_lobes` checks for
@@ -738,7 +738,7 @@ def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, gro
             return np.inf, "none", 0.0
         root = a - (rho - 1.0) / slope if slope > 0 else (a * growth if rho < 1.0 else a / growth)
         root = min(max(root, a / growth), a * growth)
-        beyond = 0.45 * rtol * root + 0.02 * abs(root - a)
+        beyond = 0.45 * rtol * root
         x = min(root + beyond, depth_max_m) if rho < 1.0 else root - beyond
         r_x, mu_x = speed.radius(x)
         if abs(x - a) > 0 and r_x != rho:
