@@ -643,7 +643,8 @@ def _first_look(speed: _Speed, depth_m, depth_max_m):
 
 def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, depth_cold_m=None):
     """Lowest depth with spectral radius >= 1 (bracket walk up from ``depth_start_m``, then
-    :func:`_refine`); ``(inf, 'none')`` when stable up to ``depth_max_m``.
+    :func:`_refine`): ``(depth, kind, d rho / d a across the last bracket)``; ``(inf, 'none', 0)``
+    when stable up to ``depth_max_m``.
 
     The walk is guided by the secant of ``rho(a)`` through the last two stable points: the
     next depth is the predicted crossing of ``rho = 1`` (times ``_SECANT_SAFETY``), at least
@@ -665,7 +666,7 @@ def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, dep
         a_prev, r_prev, lo, r_lo = 0.0, rho0, a, rho
         while True:
             if lo >= depth_max_m:
-                return np.inf, "none"
+                return np.inf, "none", 0.0
             slope = (r_lo - r_prev) / (lo - a_prev)
             step = lo * (growth - 1.0)
             if slope > 0:
@@ -682,8 +683,8 @@ def _critical_depth(speed: _Speed, depth_max_m, rtol, depth_start_m, growth, dep
             if rho >= 1.0:
                 break
             a_prev, r_prev, lo, r_lo = lo, r_lo, hi, rho
-    depth, mu, _ = _refine(speed, lo, r_lo, hi, rho, mu, rtol)
-    return depth, _kind(mu)
+    depth, mu, slope = _refine(speed, lo, r_lo, hi, rho, mu, rtol)
+    return depth, _kind(mu), slope
 
 
 def critical_depth(system: ModalSystem, spindle_speed_rpm: float, cut, intervals_per_period: int = 40,
@@ -706,7 +707,7 @@ def critical_depth(system: ModalSystem, spindle_speed_rpm: float, cut, intervals
     speed = _at_speed(chatter_method(method), st, spindle_speed_rpm, cut, intervals_per_period)
     cold = _cold_start(system, cut, depth_max_m)
     start = cold if depth_start_m is None else depth_start_m
-    a, kind = _critical_depth(speed, depth_max_m, rtol, start, growth, cold)
+    a, kind, _ = _critical_depth(speed, depth_max_m, rtol, start, growth, cold)
     return (a, kind) if return_kind else a
 
 
@@ -720,11 +721,11 @@ def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, gro
     """Critical depth by continuation from a neighbouring speed: ``rho`` at ``guess_m`` (the
     boundary extrapolated from the neighbours), then Newton steps on ``rho(a) = 1`` with the
     neighbour's slope ``d rho / d a`` (then the secant of the last two points), each aimed
-    ``0.45 rtol`` beyond the predicted crossing so that it closes the
-    bracket, at most a factor ``growth`` at a time; then :func:`_refine`. Everything below the
-    stable end of the bracket is taken to be stable, as it was at the neighbouring speed (an
-    unstable band born between the two speeds is missed: :func:`stability_lobes` checks for
-    that). Returns ``(depth, kind, slope)``; ``(inf, 'none', 0)`` when stable up to
+    ``0.45 rtol`` beyond the predicted crossing so that it closes the bracket, at most a factor
+    ``growth`` at a time (up from a stable guess, down from an unstable one, so the bracket's
+    ends are always in order); then :func:`_refine`. Everything below the stable end of the
+    bracket is taken to be stable, as it was at the neighbouring speed (an unstable band born
+    between the two speeds is missed: :func:`stability_lobes` checks for that). Returns ``(depth, kind, slope)``; ``(inf, 'none', 0)`` when stable up to
     ``depth_max_m``."""
     a, rho, mu = _first_look(speed, guess_m, depth_max_m)
     slope = slope_per_m if slope_per_m > 0 else (rho - speed.rho0) / a
@@ -750,9 +751,6 @@ def _continued_depth(speed: _Speed, guess_m, slope_per_m, depth_max_m, rtol, gro
             lo, r_lo = a, rho
         else:
             hi, r_hi, mu_hi = a, rho, mu
-        if lo is not None and hi is not None and lo > hi:  # stepped down past a stable point: keep the lower one
-            hi = None if rho < 1.0 else hi
-            lo = None if rho >= 1.0 else lo
     depth, mu, slope = _refine(speed, lo, r_lo, hi, r_hi, mu_hi, rtol)
     return depth, _kind(mu), slope
 
@@ -764,10 +762,10 @@ def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: 
     'hopf', 'flip', 'fold', 'none' (stable up to ``depth_max_m``, depth ``inf``).
 
     A speed next to a Hopf boundary is found by continuation from it
-    (:func:`_continued_depth`, 3-4 evaluations of the spectral radius); the first speed and
-    those next to a flip boundary or to none are searched cold (:func:`critical_depth` from
-    the small-gain depth, 8-10 evaluations), since unstable flip bands (islands) can appear
-    below a boundary from one speed to the next. Every ``check_every``-th speed and the last
+    (:func:`_continued_depth`, 2-6 evaluations of the spectral radius, 3.6 on average for the
+    example); the first speed and those next to a flip boundary or to none are searched cold
+    (:func:`critical_depth` from the small-gain depth, about 8 evaluations), since unstable
+    flip bands (islands) can appear below a boundary from one speed to the next. Every ``check_every``-th speed and the last
     are also searched cold; if a check finds a lower boundary than the continuation, the
     diagram has islands the continuation cannot follow, and every speed is searched cold.
     ``check_every=1``: every speed cold. ``progress(text)``, when given, hears of every
@@ -784,8 +782,8 @@ def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: 
     for i in range(len(speeds)):
         speed = _at_speed(meth, st, speeds[i], cut, intervals_per_period)
         if all_cold or i == 0 or kinds[i - 1] != "hopf":
-            depth[i], kinds[i] = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
-            slope, since_check = 0.0, 0
+            depth[i], kinds[i], slope = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
+            since_check = 0
         else:
             guess = depth[i - 1]
             if continued[i - 1]:  # linear extrapolation of the boundary
@@ -794,14 +792,15 @@ def stability_lobes(system: ModalSystem, speeds_rpm, cut, intervals_per_period: 
             continued[i] = True
             since_check += 1
             if since_check >= check_every or i == len(speeds) - 1:
-                a, k = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
+                a, k, _ = _critical_depth(speed, depth_max_m, rtol, cold, growth, cold)
                 since_check = 0
                 if not np.isclose(a, depth[i], rtol=4 * rtol, atol=0.0):
                     all_cold = True
                     depth[i], kinds[i], continued[i] = a, k, False
                     for j in np.flatnonzero(continued):
-                        depth[j], kinds[j] = _critical_depth(_at_speed(meth, st, speeds[j], cut, intervals_per_period),
-                                                             depth_max_m, rtol, cold, growth, cold)
+                        depth[j], kinds[j], _ = _critical_depth(
+                            _at_speed(meth, st, speeds[j], cut, intervals_per_period), depth_max_m, rtol, cold, growth,
+                            cold)
                     continued[:] = False
         if progress is not None:
             progress(f"speed {i + 1} of {len(speeds)} ({speeds[i]:.0f} rpm)")
