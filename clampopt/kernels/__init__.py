@@ -12,7 +12,8 @@ and scalars, which numba accepts in nopython mode and caches on disk like plain 
 * :mod:`clampopt.kernels.nonlinear`: the nonlinear contact forces and their integrator.
 * :mod:`clampopt.kernels.restraint`: the branch-and-bound minimum load factor over the facets,
   and the warm-started simplex of the restraint LP per instant (many clamps).
-* :mod:`clampopt.kernels.chatter`: matrix exponential and semi-discretisation monodromy.
+* :mod:`clampopt.kernels.chatter`: matrix exponential, the monodromy matrices of the
+  zeroth-order semi-discretisation and of the full discretisation.
 
 Numba's on-disk cache (``cache=True``) is keyed on the source file of each compiled
 function only: a kernel that calls one in another module (``timedomain`` calls

@@ -1,10 +1,14 @@
-"""Matrix exponential and the monodromy matrix of the zeroth-order semi-discretisation
-(Insperger & Stépán 2004; the model is described in :mod:`clampopt.checks.chatter`).
+"""Matrix exponential and the monodromy matrices of the regenerative delay equation over one
+tooth period (the model is described in :mod:`clampopt.checks.chatter`).
 
-On interval ``i`` of the tooth period (``m`` intervals of ``dt``) the state ``y = (q, q')``
-follows ``y_(i+1) = P_i y_i + R_i (s_(i-m) + s_(i-m+1)) / 2`` with ``P_i`` and ``R_i`` from
-one exponential of the augmented matrix ``[[A_i, B_i], [0, 0]] dt``; the map of
+Zeroth-order semi-discretisation (Insperger & Stépán 2004): on interval ``i`` of the tooth
+period (``m`` intervals of ``dt``) the state ``y = (q, q')`` follows
+``y_(i+1) = P_i y_i + R_i (s_(i-m) + s_(i-m+1)) / 2`` with ``P_i`` and ``R_i`` from one
+exponential of the augmented matrix ``[[A_i, B_i], [0, 0]] dt``; the map of
 ``z_i = (y_i, s_(i-1), ..., s_(i-m))`` over the period is the monodromy matrix.
+
+Full discretisation (eq. (9) of :mod:`clampopt.checks.chatter`): the exponential weights are
+depth-independent (:class:`FDMap`), each interval a Woodbury-solved implicit step.
 """
 
 from __future__ import annotations
