@@ -10,7 +10,7 @@ import typer
 
 from clampopt.cli._common import (ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, fail, library_errors, load,
                                   parse_clamp_forces, registry_help, table, writing)
-from clampopt.registry import WORKPIECE_MODELS
+from clampopt.registry import CHATTER_METHODS, WORKPIECE_MODELS
 from clampopt.runs._common import resolve_pass, workpiece_model
 from clampopt.cli._progress import Progress, compile_notice
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate, simulate_stages
@@ -80,7 +80,8 @@ def print_simulate(run: SimulateRun) -> None:
         typer.echo(f"time domain: {len(td.time_s)} steps of {td.time_s[1] * 1e6:.1f} us over the pass; peak "
                    f"|d_z| {peak * 1e6:.2f} um ({settled * 1e6:.2f} um after 10 revolutions)")
     chat = run.chatter
-    typer.echo(f"chatter (semi-discretisation, {chat.intervals_per_period} intervals per tooth period): spectral "
+    typer.echo(f"chatter ({CHATTER_METHODS.get(chat.method).label} '{chat.method}', "
+               f"{chat.intervals_per_period} intervals per tooth period): spectral "
                f"radius {chat.max_spectral_radius:.4f} at {case.cutting.spindle_speed_rpm:g} rpm, "
                f"a_p {s.axial_depth_m * 1e3:g} mm: {'chatter-free' if chat.stable else 'CHATTERS'} "
                f"({', '.join(chat.kind)})")
@@ -90,6 +91,9 @@ def print_simulate(run: SimulateRun) -> None:
         typer.echo(f"lobes of pass {k} over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
                    f"{lowest * 1e3:.2f} mm at {at_rpm:.0f} rpm; at the operating speed {at_op * 1e3:.2f} mm "
                    f"(a_p {s.axial_depth_m * 1e3:g} mm)")
+        if speeds[0] < run.lobes.resolved_min_rpm:
+            typer.echo(f"  below {run.lobes.resolved_min_rpm:.0f} rpm the {case.analysis.chatter_intervals} intervals give "
+                       "fewer than 6 a period of the fastest mode: raise analysis.chatter_intervals for lobes there")
     if run.nonlinear is not None:
         print_nonlinear(case, run.nonlinear, s)
 
