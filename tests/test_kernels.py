@@ -69,7 +69,8 @@ def random_tool(rng, helix=True, n_teeth=3, n_slices=4) -> ToolParams:
     return ToolParams(
         feed_per_tooth_m=1e-4, n_teeth=n_teeth, dz_m=np.full(n_slices, 1e-3),
         lag_rad=np.linspace(0.0, 0.3, n_slices) if helix else np.zeros(n_slices),
-        phi_st=float(rng.uniform(0.0, 1.0)), phi_ex=float(rng.uniform(2.0, np.pi)),
+        arcs_rad=np.array([[float(rng.uniform(0.0, 0.5)), float(rng.uniform(0.6, 1.0))],
+                           [float(rng.uniform(2.0, 2.5)), float(rng.uniform(2.6, np.pi))]]),
         runout_step_m=rng.normal(0.0, 5e-6, n_teeth), k_tc=7e8, k_rc=2.5e8, k_ac=1e8, k_te=2e4, k_re=1.5e4,
         k_ae=5e3, helix=helix)
 
@@ -78,7 +79,7 @@ def random_tool(rng, helix=True, n_teeth=3, n_slices=4) -> ToolParams:
 def test_tool_force_matches_reference(helix):
     rng = np.random.default_rng(2)
     tool = random_tool(rng, helix)
-    phi = np.concatenate([rng.uniform(-10.0, 40.0, 200), [0.0, tool.phi_st, tool.phi_ex, 2 * np.pi]])
+    phi = np.concatenate([rng.uniform(-10.0, 40.0, 200), [0.0, *tool.arcs_rad.ravel(), 2 * np.pi]])
     regen = rng.normal(0.0, 2e-4, (phi.size, 2))  # large enough that some chips vanish
     ref = tool_force_reference(tool, phi, regen)
     out = np.zeros(3)

@@ -83,6 +83,11 @@ class MillingCut:
     n_teeth: int
     phi_st_rad: float
     phi_ex_rad: float
+    more_arcs_rad: tuple = ()  # further (start, exit) arcs of a multi-arc immersion (G-code paths)
+
+    @property
+    def arcs_rad(self) -> tuple:
+        return ((self.phi_st_rad, self.phi_ex_rad),) + tuple(self.more_arcs_rad)
 
     @classmethod
     def from_immersion(cls, k_t_pa: float, k_n_pa: float, n_teeth: int, radial_ratio: float,
@@ -140,13 +145,14 @@ def directional_average(phi1_start_rad, dphi_rad: float, cut: MillingCut):
     icc = np.zeros(lo.shape)
     n_wrap = int(np.ceil((TWO_PI + dphi_rad) / TWO_PI)) + 1
     for k in range(-1, n_wrap):
-        a = np.maximum(lo, cut.phi_st_rad + TWO_PI * k)
-        b = np.minimum(hi, cut.phi_ex_rad + TWO_PI * k)
-        b = np.maximum(a, b)
-        fa, fb = _primitives(a), _primitives(b)
-        isc += fb[0] - fa[0]
-        iss += fb[1] - fa[1]
-        icc += fb[2] - fa[2]
+        for st, ex in cut.arcs_rad:
+            a = np.maximum(lo, st + TWO_PI * k)
+            b = np.minimum(hi, ex + TWO_PI * k)
+            b = np.maximum(a, b)
+            fa, fb = _primitives(a), _primitives(b)
+            isc += fb[0] - fa[0]
+            iss += fb[1] - fa[1]
+            icc += fb[2] - fa[2]
     kt, kn = cut.k_t_pa, cut.k_n_pa
     h = np.empty(p0.shape + (2, 2))
     h[..., 0, 0] = np.sum(-kt * isc - kn * iss, axis=-1)
@@ -453,9 +459,12 @@ def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
     from clampopt.model.cutting import pass_frame
     from clampopt.model.response import point_map
 
-    frame = pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
-                       case.cutting.down_milling).rotation
     p = position_index
+    if setup.frames is not None:
+        frame = setup.frames[p]
+    else:
+        frame = pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
+                           case.cutting.down_milling).rotation
     w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[p], setup.mass_matrix[p])
     omega = np.sqrt(np.maximum(w2, 0.0))
     zeta = case.damping.ratio(np.where(omega > 0, omega, 1.0))
@@ -479,9 +488,13 @@ def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
     return ModalSystem(np.diag(m), np.diag(c), np.diag(k), np.array(rows))
 
 
-def milling_cut(case, axial_depth_m=None) -> MillingCut:
-    """The linear (regenerative) cutting model of the config: K_t, K_n = K_tc, K_rc."""
+def milling_cut(case, axial_depth_m=None, engagement=None) -> MillingCut:
+    """The linear (regenerative) cutting model of the config: K_t, K_n = K_tc, K_rc; the
+    immersion of the configuration, or of one sampled position's ``engagement`` (its arcs)."""
     cut = case.cutting
+    if engagement is not None and not engagement.in_air:
+        arcs = [tuple(map(float, a)) for a in engagement.arcs_rad]
+        return MillingCut(cut.k_tc_pa, cut.k_rc_pa, cut.flutes, arcs[0][0], arcs[0][1], tuple(arcs[1:]))
     return MillingCut.from_immersion(cut.k_tc_pa, cut.k_rc_pa, cut.flutes, cut.radial_depth_m / cut.diameter_m,
                                      cut.down_milling)
 
@@ -513,8 +526,16 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
     cut = milling_cut(case)
     rho, kinds = [], []
     for p in idx:
+        depth = setup.axial_depth_m
+        if case.tool_path.source != "stripes":  # the engagement of each sampled position
+            eng = setup.engagement[int(p)]
+            if eng.in_air:
+                rho.append(0.0)
+                kinds.append("none")
+                continue
+            cut, depth = milling_cut(case, engagement=eng), eng.axial_depth_m
         system = cutting_point_system(case, setup, dyn, int(p))
-        r, mu = monodromy_spectral_radius(system, case.cutting.spindle_speed_rpm, setup.axial_depth_m, cut, m,
+        r, mu = monodromy_spectral_radius(system, case.cutting.spindle_speed_rpm, depth, cut, m,
                                           return_eigenvalue=True)
         rho.append(r)
         kinds.append(_kind(complex(mu)))

@@ -8,6 +8,7 @@ names (``analysis.criterion: default`` -> ``liftoff-restraint``).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -121,12 +122,15 @@ def _actuators(clamps) -> dict:
 
 def build_cutting(cfg: ConfigSpec) -> Cutting:
     t, c, k = cfg.tool, cfg.cutting, cfg.cutting_coefficients
+    def si(v):  # None (a G-code program gives it per position): nan, never used for a program
+        return math.nan if v is None else v * MM
+
     return Cutting(
         spindle_speed_rpm=c.spindle_speed_rpm,
-        feed_rate_m_per_s=c.feed_rate_mm_per_s * MM,
-        axial_depth_m=c.axial_depth_mm * MM,
-        radial_depth_m=c.radial_depth_mm * MM,
-        down_milling=c.milling == "down",
+        feed_rate_m_per_s=si(c.feed_rate_mm_per_s),
+        axial_depth_m=si(c.axial_depth_mm),
+        radial_depth_m=si(c.radial_depth_mm),
+        down_milling=(c.milling or "down") == "down",
         diameter_m=t.diameter_mm * MM,
         flutes=t.flutes,
         helix_angle_rad=math.radians(t.helix_angle_deg),
@@ -167,7 +171,12 @@ def build_analysis(a: AnalysisSpec) -> Analysis:
     )
 
 
-def build_workpiece(cfg: ConfigSpec) -> Workpiece:
+def build_workpiece(cfg: ConfigSpec, source: str = "<config>") -> Workpiece:
+    """The block with its tool path: the stripe generator, or the G-code program (read relative
+    to the configuration's folder; :class:`clampopt.toolpath.gcode.GcodeError` or ``OSError``
+    when it cannot be used)."""
+    if cfg.gcode is not None:
+        return build_gcode_workpiece(cfg, source)
     tp = cfg.tool_path
     tool_path = ToolPath(
         pocket=box_m(tp.pocket),
@@ -181,6 +190,26 @@ def build_workpiece(cfg: ConfigSpec) -> Workpiece:
     return Workpiece(box_m(cfg.workpiece.block), cfg.workpiece.material.density_kg_per_m3, tool_path)
 
 
+def gcode_program_path(cfg: ConfigSpec, source: str) -> Path:
+    """The program file of ``cfg.gcode``, relative to the configuration's folder (the current
+    folder for a configuration given as text)."""
+    p = Path(cfg.gcode.program).expanduser()
+    base = Path(source).parent if source and not source.startswith("<") else Path.cwd()
+    return p if p.is_absolute() else base / p
+
+
+def build_gcode_workpiece(cfg: ConfigSpec, source: str) -> Workpiece:
+    from clampopt.toolpath.passes import GcodeWorkpiece, build_gcode_tool_path
+
+    g = cfg.gcode
+    block = box_m(cfg.workpiece.block)
+    tool_path = build_gcode_tool_path(
+        gcode_program_path(cfg, source), g.program_zero_mm, block, cfg.tool.diameter_mm * MM / 2, cfg.tool.flutes,
+        cfg.cutting.spindle_speed_rpm, g.resolution_mm * MM, g.passes,
+        np.array(g.safe_box_mm.lower_mm) * MM, np.array(g.safe_box_mm.upper_mm) * MM)
+    return GcodeWorkpiece(block, cfg.workpiece.material.density_kg_per_m3, tool_path)
+
+
 def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
     """The SI objects of a spec that has passed :func:`clampopt.io.validate.physical_issues`."""
     mat = cfg.workpiece.material
@@ -188,7 +217,7 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
         source=source,
         text=text,
         spec=cfg,
-        workpiece=build_workpiece(cfg),
+        workpiece=build_workpiece(cfg, source),
         material=Material(mat.density_kg_per_m3, mat.youngs_modulus_gpa * 1e9, mat.poisson_ratio,
                           mat.yield_strength_mpa * 1e6),
         workpiece_model=WORKPIECE_MODELS.canonical(cfg.workpiece.model),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
@@ -30,7 +31,39 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
         issues = physical_issues(cfg) + plausibility(cfg)
     if issues:
         raise ConfigError(source, issues)
-    return build.build_case(cfg, text, source)
+    if cfg.gcode is None:
+        return build.build_case(cfg, text, source)
+    from clampopt.toolpath.gcode import GcodeError
+
+    program = str(build.gcode_program_path(cfg, source))
+    try:
+        case = build.build_case(cfg, text, source)
+    except GcodeError as exc:
+        raise ConfigError(source, [ConfigIssue("gcode.program", program, str(exc))]) from None
+    except OSError as exc:
+        raise ConfigError(source, [ConfigIssue("gcode.program", program,
+                                               f"cannot read the program: {exc.strerror or exc}")]) from None
+    issues = program_work_issues(case)
+    if issues:
+        raise ConfigError(source, issues)
+    return case
+
+
+def program_work_issues(case: Case) -> list[ConfigIssue]:
+    """The per-pass sample count of a G-code program's longest pass over
+    :data:`clampopt.io.plausible.MAX_SAMPLES_PER_PASS` (known once the program is read)."""
+    from clampopt.io.plausible import MAX_SAMPLES_PER_PASS
+    from clampopt.toolpath.passes import pass_length_m
+
+    tp, spacing = case.tool_path, case.analysis.sample_spacing_m
+    longest = max(pass_length_m(tp, k) for k in range(1, tp.n_passes + 1))
+    n_pos = max(2, int(np.ceil(longest / spacing - 1e-9)) + 1)
+    if n_pos <= MAX_SAMPLES_PER_PASS:
+        return []
+    return [ConfigIssue("analysis.sample_spacing_mm", spacing * 1e3,
+                        f"the program's longest pass ({longest * 1e3:.0f} mm) sampled at it has {n_pos:,} positions, "
+                        f"over the limit {MAX_SAMPLES_PER_PASS:,} (MAX_SAMPLES_PER_PASS); use a spacing of at least "
+                        f"{longest * 1e3 / (MAX_SAMPLES_PER_PASS - 1):.3g} mm or gcode.passes: moves")]
 
 
 def _validate(data: dict, source: str) -> ConfigSpec:

@@ -25,6 +25,8 @@ def process_issues(cfg: ConfigSpec) -> list:
 
     c, tp, d = cfg.cutting, cfg.tool_path, cfg.tool.diameter_mm
     issues = []
+    if tp is None:
+        return issues
     if c.axial_depth_mm < tp.depth_per_level_mm * (1 - REL_TOL):
         issues.append(ConfigIssue("cutting.axial_depth_mm", c.axial_depth_mm,
                                   f"below tool_path.depth_per_level_mm = {tp.depth_per_level_mm:g}: one pass per "
@@ -40,6 +42,8 @@ def process_warnings(cfg: ConfigSpec) -> list[str]:
     """Messages for inputs that can be cut but are unusual for the model."""
     c, tp = cfg.cutting, cfg.tool_path
     out = []
+    if tp is None:
+        return out
     if c.axial_depth_mm > tp.depth_per_level_mm * (1 + REL_TOL):
         out.append(f"cutting.axial_depth_mm = {c.axial_depth_mm:g} is above tool_path.depth_per_level_mm = "
                    f"{tp.depth_per_level_mm:g}: the cutting force engages the full axial depth while each level "

@@ -56,6 +56,9 @@ RANGES: list[tuple[str, str, tuple, tuple, dict]] = [
     ("cutting_coefficients.*_cutting_n_per_mm2", "N/mm²", (None, 1e5), (None, 2e4), {1e-6: "N/m² (Pa)"}),
     ("cutting_coefficients.*_edge_n_per_mm", "N/mm", (None, 1e5), (None, 1000), {1e-3: "N/m"}),
     ("tool_path.depth_per_level_mm", "mm", (1e-3, 1e4), (None, 200), {}),
+    ("gcode.program_zero_mm[]", "mm", (-1e5, 1e5), (-5000, 5000), {}),
+    ("gcode.safe_box_mm.*_mm[]", "mm", (-1e5, 1e5), (-10000, 10000), {}),
+    ("gcode.resolution_mm", "mm", (1e-3, 100), (0.05, 5), {}),
     ("tool_path.radial_step_mm", "mm", (1e-3, 1e4), (None, 500), {}),
     ("spindle.*.natural_frequency_hz", "Hz", (0.1, 1e6), (20, 20000), {1e3: "kHz"}),
     ("spindle.*.stiffness_n_per_m", "N/m", (100, 1e13), (1e5, 1e11), {1e6: "N/µm"}),
@@ -79,6 +82,7 @@ MAX_FE_DOF = 300_000  # degrees of freedom of the finite-element workpiece
 MAX_OPTIMIZER_EVALUATIONS = 200_000  # particles x iterations
 MAX_MODES = 200  # modes asked of the eigensolver (modal --modes, analysis.flexible.modes)
 MAX_TIME_STEPS = 2_000_000  # steps of the time-domain simulation of a pass (simulate --time-domain)
+MAX_ZMAP_CELLS = 16_000_000  # cells of a G-code program's in-process workpiece (128 MB of heights)
 
 LIMITS = {name: value for name, value in globals().items() if name.startswith("MAX_")}
 
@@ -143,6 +147,8 @@ def range_issues(cfg: ConfigSpec) -> tuple[list[ConfigIssue], list[ConfigIssue]]
 def geometry_issues(cfg: ConfigSpec) -> tuple[list[ConfigIssue], list[ConfigIssue]]:
     """(errors, warnings): a cut that cannot be made as described, an implausible feed per tooth."""
     errors, notes = [], []
+    if cfg.tool_path is None:  # a G-code program: its geometry is checked when it is read
+        return errors, notes
     block, pocket = cfg.workpiece.block, cfg.tool_path.pocket
     height = block.upper_mm[2] - block.lower_mm[2]
     depth = pocket.upper_mm[2] - pocket.lower_mm[2]
@@ -195,8 +201,11 @@ def work_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
     if len(fx.elements) > MAX_ELEMENTS:
         issues.append(_limit("fixture.elements", f"{len(fx.elements)} elements", "elements", len(fx.elements),
                              "MAX_ELEMENTS", "define each element geometry once"))
-    axis = "xy".index(tp.pass_direction[1])
-    length = tp.pocket.upper_mm[axis] - tp.pocket.lower_mm[axis]
+    if tp is not None:
+        axis = "xy".index(tp.pass_direction[1])
+        length = tp.pocket.upper_mm[axis] - tp.pocket.lower_mm[axis]
+    else:  # a program's pass lengths are checked once it is read (clampopt.io.config.program_work_issues)
+        length = an.sample_spacing_mm
     n_pos = max(2, math.ceil(length / an.sample_spacing_mm) + 1)
     if n_pos > MAX_SAMPLES_PER_PASS:
         issues.append(_limit("analysis.sample_spacing_mm", an.sample_spacing_mm,
@@ -220,6 +229,12 @@ def work_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
         issues.append(_limit("analysis.revolutions", an.revolutions,
                              f"{n_pos} positions x {n_t} samples per revolution give nonlinear time steps", steps,
                              "MAX_NONLINEAR_STEPS", "fewer revolutions, steps per tooth or positions"))
+    if cfg.gcode is not None:
+        size = np.subtract(cfg.workpiece.block.upper_mm, cfg.workpiece.block.lower_mm)
+        cells = float(np.prod([math.ceil(v / cfg.gcode.resolution_mm) for v in size[:2]]))
+        if cells > MAX_ZMAP_CELLS:
+            issues.append(_limit("gcode.resolution_mm", cfg.gcode.resolution_mm, "the Z-map of the block would have "
+                                 "cells", int(min(cells, 1e18)), "MAX_ZMAP_CELLS", "use coarser cells"))
     dof = _fe_dof(cfg)
     if dof > MAX_FE_DOF:
         issues.append(_limit("analysis.flexible.element_size_mm", an.flexible.element_size_mm,
@@ -237,6 +252,8 @@ def time_domain_limit(cfg: ConfigSpec) -> str | None:
     """Why ``simulate --time-domain`` would exceed :data:`MAX_TIME_STEPS` (``None``: it does not):
     the pass length over the feed rate, at ``steps_per_tooth`` steps a tooth period."""
     tp, c = cfg.tool_path, cfg.cutting
+    if tp is None:
+        return None  # refused for programs by the time-domain model itself
     axis = "xy".index(tp.pass_direction[1])
     length = tp.pocket.upper_mm[axis] - tp.pocket.lower_mm[axis]
     teeth_per_s = c.spindle_speed_rpm / 60 * cfg.tool.flutes

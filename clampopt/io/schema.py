@@ -202,12 +202,17 @@ Milling = Annotated[Literal["down", "up"],
 
 
 class CuttingSpec(Strict):
-    spindle_speed_rpm: float = Field(gt=0, description="spindle speed")
-    feed_rate_mm_per_s: float = Field(gt=0, description="feed rate")
-    axial_depth_mm: float = Field(gt=0, description="axial depth of cut")
-    radial_depth_mm: float = Field(gt=0, description="radial depth of cut (at most the diameter)")
-    milling: Milling = Field(default="down", description="down or up milling; the machinist's climb (= down) "
-                                                         "and conventional (= up) are accepted")
+    spindle_speed_rpm: float = Field(gt=0, description="spindle speed (a G-code program's S words must agree)")
+    feed_rate_mm_per_s: Optional[float] = Field(default=None, gt=0, description="feed rate (stripe generator; a "
+                                                "G-code program gives its own F)")
+    axial_depth_mm: Optional[float] = Field(default=None, gt=0, description="axial depth of cut (stripe generator; "
+                                            "from the in-process workpiece for a G-code program)")
+    radial_depth_mm: Optional[float] = Field(default=None, gt=0, description="radial depth of cut, at most the "
+                                             "diameter (stripe generator; from the in-process workpiece for a "
+                                             "G-code program)")
+    milling: Optional[Milling] = Field(default=None, description="down or up milling (stripe generator, default "
+                                       "down); the machinist's climb (= down) and conventional (= up) are accepted. "
+                                       "A G-code program's follows from M3/M4 and where the material is")
 
 
 class CoefficientsSpec(Strict):
@@ -227,6 +232,20 @@ class ToolPathSpec(Strict):
     pass_direction: Direction = Field(default="+x", description="feed direction of every pass")
     stripe_direction: Direction = Field(default="-y", description="direction successive stripes advance "
                                         "(perpendicular to pass_direction)")
+
+
+class GcodeSpec(Strict):
+    program: str = Field(description="the NC program file, relative to the configuration's folder "
+                         "(docs/model.md Section 11 lists the G-code read)")
+    program_zero_mm: Vec3 = Field(description="the program's origin (its work offset, e.g. G54) in workpiece "
+                                  "coordinates")
+    safe_box_mm: BoxSpec = Field(description="machine-safe box in workpiece coordinates: every move of the tool "
+                                 "tip must stay inside it")
+    passes: Literal["moves", "levels"] = Field(default="moves", description="moves: a pass is each feed move that "
+                                               "removes material (collinear ones merged); levels: every cutting "
+                                               "move at one Z level is one pass")
+    resolution_mm: float = Field(default=0.5, gt=0, description="Z-map cell size of the in-process workpiece "
+                                 "(mass properties and removed volume; the engagement is exact)")
 
 
 class AxisDynamicsSpec(Strict):
@@ -341,8 +360,28 @@ class ConfigSpec(Strict):
     tool: ToolSpec = Field(description="the cutter")
     cutting: CuttingSpec = Field(description="cutting conditions")
     cutting_coefficients: CoefficientsSpec = Field(description="mechanistic cutting-force coefficients")
-    tool_path: ToolPathSpec = Field(description="the pocket and its passes")
+    tool_path: Optional[ToolPathSpec] = Field(default=None, description="the built-in stripe generator: the "
+                                              "pocket and its passes (or gcode)")
+    gcode: Optional[GcodeSpec] = Field(default=None, description="a G-code program as the tool path (or "
+                                       "tool_path)")
     spindle: SpindleSpec = Field(description="spindle-tool dynamics")
     fixture_damping: DampingSpec = Field(description="Rayleigh damping of the fixtured workpiece")
     optimizer: OptimizerSpec = Field(default=OptimizerSpec(), description="optimiser settings (Table 5)")
     analysis: AnalysisSpec = Field(default=AnalysisSpec(), description="analysis settings")
+
+    @model_validator(mode="after")
+    def _one_tool_path(self):
+        if (self.tool_path is None) == (self.gcode is None):
+            raise ValueError("give the tool path either as tool_path (the stripe generator) or as gcode (a "
+                             "program), exactly one of them")
+        fields = ("feed_rate_mm_per_s", "axial_depth_mm", "radial_depth_mm", "milling")
+        if self.tool_path is not None:
+            missing = [f"cutting.{f}" for f in fields[:3] if getattr(self.cutting, f) is None]
+            if missing:
+                raise ValueError(f"{', '.join(missing)}: required with tool_path (the stripe generator)")
+        else:
+            given = [f"cutting.{f}" for f in fields if getattr(self.cutting, f) is not None]
+            if given:
+                raise ValueError(f"{', '.join(given)}: not used with gcode (the program's F, the in-process "
+                                 "workpiece and M3/M4 give them): remove")
+        return self

@@ -19,6 +19,7 @@ from clampopt.io.build import SURFACE_TOLERANCE_M, box_m, contact_normal, positi
 from clampopt.io.schema import ConfigSpec
 from clampopt.model.fixture import describe_twist, free_motions
 from clampopt.model.geometry import surface_distance_m
+from clampopt.registry import WORKPIECE_MODELS
 
 SURFACE_TOLERANCE_MM = SURFACE_TOLERANCE_M * 1e3
 
@@ -75,6 +76,8 @@ def from_validation_error(source: str, err: ValidationError) -> ConfigError:
 def _geometry_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
     """Pocket inside the block and open to its top face; tool and path consistent."""
     issues: list[ConfigIssue] = []
+    if cfg.tool_path is None:
+        return _gcode_issues(cfg)
     block, pocket = box_m(cfg.workpiece.block), box_m(cfg.tool_path.pocket)
     if not (np.all(pocket.lower_m >= block.lower_m - 1e-12) and np.all(pocket.upper_m <= block.upper_m + 1e-12)):
         issues.append(ConfigIssue("tool_path.pocket", {"lower_mm": list(cfg.tool_path.pocket.lower_mm),
@@ -91,6 +94,19 @@ def _geometry_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
     if cfg.cutting.radial_depth_mm > cfg.tool.diameter_mm:
         issues.append(ConfigIssue("cutting.radial_depth_mm", cfg.cutting.radial_depth_mm,
                                   f"must not exceed the tool diameter {cfg.tool.diameter_mm} mm"))
+    if cfg.tool.runout_mm is not None and len(cfg.tool.runout_mm) != cfg.tool.flutes:
+        issues.append(ConfigIssue("tool.runout_mm", cfg.tool.runout_mm, f"one value per flute ({cfg.tool.flutes})"))
+    return issues
+
+
+def _gcode_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
+    """A G-code tool path: the rigid workpiece only (the FE mesh follows the stripe generator's
+    boxes), one runout value per flute."""
+    issues = []
+    if WORKPIECE_MODELS.canonical(cfg.workpiece.model) != "rigid":
+        issues.append(ConfigIssue("workpiece.model", cfg.workpiece.model,
+                                  "a G-code tool path is evaluated on the rigid workpiece (the finite-element mesh "
+                                  "follows the stripe generator's removed boxes): use rigid"))
     if cfg.tool.runout_mm is not None and len(cfg.tool.runout_mm) != cfg.tool.flutes:
         issues.append(ConfigIssue("tool.runout_mm", cfg.tool.runout_mm, f"one value per flute ({cfg.tool.flutes})"))
     return issues
@@ -114,7 +130,9 @@ def _contact_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
     """Each contact: unique name, known element, on the surface, not on removed material,
     with an inward normal that is the normal of its face."""
     issues: list[ConfigIssue] = []
-    block, pocket = box_m(cfg.workpiece.block), box_m(cfg.tool_path.pocket)
+    block = box_m(cfg.workpiece.block)
+    # the material a program removes is known once it is read: contacts on it are not checked here
+    pocket = box_m(cfg.tool_path.pocket) if cfg.tool_path is not None else None
     fx = cfg.fixture
     names = [c.name for c in fx.contacts]
     for i, c in enumerate(fx.contacts):
@@ -131,7 +149,7 @@ def _contact_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
                                       f"must lie on the workpiece surface within {SURFACE_TOLERANCE_MM:g} mm; "
                                       f"it is {dist * 1e3:.4g} mm from the nearest face ({face})"))
             continue
-        if _on_removed_material(pocket, p, axis):
+        if pocket is not None and _on_removed_material(pocket, p, axis):
             issues.append(ConfigIssue(f"{path}.position_mm", list(c.position_mm),
                                       "lies on material the tool path removes (inside the pocket "
                                       f"{[round(v * 1e3, 6) for v in pocket.lower_m]} to "
@@ -143,7 +161,7 @@ def _contact_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
             issues.append(ConfigIssue(f"{path}.normal", c.normal, why))
             continue
         probe = p + n * 1e-4  # inward: a little along n from the point enters the solid
-        if not block.contains(probe, tol_m=0.0) or pocket.contains(probe, tol_m=-1e-12):
+        if not block.contains(probe, tol_m=0.0) or (pocket is not None and pocket.contains(probe, tol_m=-1e-12)):
             issues.append(ConfigIssue(f"{path}.normal", list(c.normal) if c.normal else None,
                                       "must point into the workpiece (the direction the element pushes)"))
         if c.normal is not None:
@@ -188,6 +206,8 @@ def physical_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
         issues += _location_issues(cfg)
     # tool path produces at least one pass (BoxSpec already forbids an empty pocket; the
     # level and stripe counts are at least 1 for any non-empty box)
+    if cfg.tool_path is None:
+        return issues
     if cfg.tool_path.depth_per_level_mm <= 0 or cfg.tool_path.radial_step_mm <= 0:
         issues.append(ConfigIssue("tool_path", "no pass", "the tool path must produce at least one pass"))
     from clampopt.io.consistency import process_issues  # axial depth vs level, radial step vs cutter

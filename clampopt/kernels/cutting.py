@@ -1,7 +1,9 @@
 """Milling force on the tool, linear-edge mechanistic model (docs/model.md Section 5).
 
 Tooth ``j`` at angle ``phi_j = phi_1 + 2 pi j / N - lag_s`` (axial slice ``s`` of thickness
-``dz_s`` with helix lag ``lag_s``), engaged when ``phi_st <= phi_j mod 2 pi <= phi_ex``, cuts
+``dz_s`` with helix lag ``lag_s``), engaged when ``phi_st,i <= phi_j mod 2 pi <= phi_ex,i`` for
+an arc ``i`` of the immersion (one arc for a stripe, several where the in-process workpiece
+leaves material on both sides or in pieces: docs/model.md Section 11), cuts
 ``h_j = c sin(phi_j) + (rho_j - rho_(j-1)) + r_x sin(phi_j) + r_y cos(phi_j)`` (feed per
 tooth ``c``, runout step, regenerative offset ``r``), zero when negative;
 ``F_t = (K_tc h + K_te) dz``, ``F_r = (K_rc h + K_re) dz``, ``F_a = (K_ac h + K_ae) dz``;
@@ -24,8 +26,7 @@ class ToolParams(NamedTuple):
     n_teeth: int
     dz_m: np.ndarray  # (n_s,) axial slice thickness
     lag_rad: np.ndarray  # (n_s,) helix lag of each slice
-    phi_st: float  # engagement start angle, rad
-    phi_ex: float  # engagement exit angle, rad
+    arcs_rad: np.ndarray  # (n_arcs, 2) engagement (start, exit) angles, rad; none: an air cut
     runout_step_m: np.ndarray  # (N,) rho_j - rho_(j-1)
     k_tc: float  # Pa
     k_rc: float
@@ -50,7 +51,12 @@ def tool_force(phi0, tool, scale, rx, ry, out):
         for j in range(n_teeth):
             phi = phi0 + two_pi * j / n_teeth - tool.lag_rad[s]
             ang = phi % two_pi
-            if ang < tool.phi_st or ang > tool.phi_ex:
+            engaged = False
+            for a in range(tool.arcs_rad.shape[0]):
+                if tool.arcs_rad[a, 0] <= ang <= tool.arcs_rad[a, 1]:
+                    engaged = True
+                    break
+            if not engaged:
                 continue
             sn = np.sin(phi)
             cs = np.cos(phi)
@@ -75,7 +81,9 @@ def tool_force_reference(tool: ToolParams, phi1_rad, regen_m=None) -> np.ndarray
     for dz, lag in zip(tool.dz_m, tool.lag_rad):
         phi = phi1[..., None] + pitch - lag  # (n_t, N)
         ang = np.mod(phi, 2 * np.pi)
-        engaged = (ang >= tool.phi_st) & (ang <= tool.phi_ex)
+        engaged = np.zeros(ang.shape, bool)
+        for st, ex in np.asarray(tool.arcs_rad).reshape(-1, 2):
+            engaged |= (ang >= st) & (ang <= ex)
         s, c = np.sin(phi), np.cos(phi)
         h = tool.feed_per_tooth_m * s + tool.runout_step_m
         if regen_m is not None:

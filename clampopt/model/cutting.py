@@ -75,36 +75,53 @@ def axial_slices(cut: Cutting, axial_depth_m: float):
     return np.full(n, dz), 2 * z * np.tan(cut.helix_angle_rad) / cut.diameter_m
 
 
-def tool_params(cut: Cutting, axial_depth_m: float | None = None) -> ToolParams:
-    """The cutter, cut and coefficients of ``cut`` as the bundle the force kernels take."""
-    a_p = cut.axial_depth_m if axial_depth_m is None else axial_depth_m
-    phi_st, phi_ex = engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)
+def tool_params(cut: Cutting, axial_depth_m: float | None = None, engagement=None) -> ToolParams:
+    """The cutter, cut and coefficients of ``cut`` as the bundle the force kernels take.
+    ``engagement`` (:class:`clampopt.toolpath.source.Engagement`): the immersion arcs, axial
+    depth and feed per tooth of one tool position (a G-code pass); None: the configuration's
+    radial and axial depth (``axial_depth_m`` overrides the latter) and feed."""
+    if engagement is not None:
+        a_p, arcs, c = engagement.axial_depth_m, engagement.arcs_rad, engagement.feed_per_tooth_m
+    else:
+        a_p = cut.axial_depth_m if axial_depth_m is None else axial_depth_m
+        arcs = np.array([engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)])
+        c = cut.feed_per_tooth_m
     dz, lag = axial_slices(cut, a_p)
     runout = cut.runout_m - np.roll(cut.runout_m, 1)  # rho_j - rho_(j-1)
-    return ToolParams(float(cut.feed_per_tooth_m), int(cut.flutes), np.ascontiguousarray(dz, float),
-                      np.ascontiguousarray(lag, float), phi_st, phi_ex, np.ascontiguousarray(runout, float),
+    return ToolParams(float(c), int(cut.flutes), np.ascontiguousarray(dz, float),
+                      np.ascontiguousarray(lag, float), np.ascontiguousarray(np.reshape(arcs, (-1, 2)), float),
+                      np.ascontiguousarray(runout, float),
                       float(cut.k_tc_pa), float(cut.k_rc_pa), float(cut.k_ac_pa), float(cut.k_te_n_per_m),
                       float(cut.k_re_n_per_m), float(cut.k_ae_n_per_m), bool(cut.helix_model))
 
 
-def cutting_force_pass_frame(cut: Cutting, time_s, axial_depth_m: float | None = None, regen_m=None):
+def cutting_force_pass_frame(cut: Cutting, time_s, axial_depth_m: float | None = None, regen_m=None,
+                             engagement=None):
     """Force on the TOOL in the pass frame, shape (n_t, 3) (the numpy formula
     :func:`clampopt.kernels.cutting.tool_force_reference`, which the compiled kernel
     :func:`clampopt.kernels.cutting.tool_force` is tested against).
 
     ``regen_m`` (n_t, 2): regenerative displacement ``r(t) - r(t - T)`` of tool minus
-    workpiece in the pass frame (x_p, y_p); None for the kinematic (static-chip) force."""
+    workpiece in the pass frame (x_p, y_p); None for the kinematic (static-chip) force.
+    ``engagement``: one tool position's immersion (see :func:`tool_params`)."""
     t = np.atleast_1d(np.asarray(time_s, float))
     omega = 2 * np.pi * cut.spindle_speed_rpm / 60.0
-    return tool_force_reference(tool_params(cut, axial_depth_m), omega * t, regen_m)
+    if engagement is not None and engagement.in_air:
+        return np.zeros((t.shape[0], 3))
+    return tool_force_reference(tool_params(cut, axial_depth_m, engagement), omega * t, regen_m)
 
 
-def mean_force_closed_form(cut: Cutting, axial_depth_m: float | None = None) -> np.ndarray:
-    """Average force on the tool over a tooth period (docs/model.md Section 5), pass frame (x, y)."""
+def mean_force_closed_form(cut: Cutting, axial_depth_m: float | None = None, arcs_rad=None,
+                           feed_per_tooth_m: float | None = None) -> np.ndarray:
+    """Average force on the tool over a tooth period (docs/model.md Section 5), pass frame (x, y):
+    the sum over the immersion arcs (default: the configuration's one arc) of the closed-form
+    integral over ``[phi_st, phi_ex]``."""
     a = cut.axial_depth_m if axial_depth_m is None else axial_depth_m
-    n, c = cut.flutes, cut.feed_per_tooth_m
+    n = cut.flutes
+    c = cut.feed_per_tooth_m if feed_per_tooth_m is None else feed_per_tooth_m
     ktc, krc, kte, kre = cut.k_tc_pa, cut.k_rc_pa, cut.k_te_n_per_m, cut.k_re_n_per_m
-    p0, p1 = engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)
+    if arcs_rad is None:
+        arcs_rad = [engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)]
 
     def fx(p):
         return (n * a * c / (8 * np.pi)) * (ktc * np.cos(2 * p) - krc * (2 * p - np.sin(2 * p))) + \
@@ -114,7 +131,8 @@ def mean_force_closed_form(cut: Cutting, axial_depth_m: float | None = None) -> 
         return (n * a * c / (8 * np.pi)) * (ktc * (2 * p - np.sin(2 * p)) + krc * np.cos(2 * p)) - \
             (n * a / (2 * np.pi)) * (kte * np.cos(p) + kre * np.sin(p))
 
-    return np.array([fx(p1) - fx(p0), fy(p1) - fy(p0)])
+    return sum((np.array([fx(p1) - fx(p0), fy(p1) - fy(p0)]) for p0, p1 in np.reshape(arcs_rad, (-1, 2))),
+               np.zeros(2))
 
 
 def revolution_times(cut: Cutting, steps_per_tooth: int) -> np.ndarray:
@@ -124,7 +142,13 @@ def revolution_times(cut: Cutting, steps_per_tooth: int) -> np.ndarray:
 
 
 def workpiece_cutting_force(case: Case, time_s, axial_depth_m: float | None = None, regen_m=None) -> np.ndarray:
-    """Force on the WORKPIECE in the workpiece frame, (n_t, 3)."""
+    """Force on the WORKPIECE in the workpiece frame, (n_t, 3), of the stripe generator's pass."""
     frame = pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
                        case.cutting.down_milling)
     return -frame.to_workpiece(cutting_force_pass_frame(case.cutting, time_s, axial_depth_m, regen_m))
+
+
+def position_cutting_force(cut: Cutting, time_s, frame_rows, engagement) -> np.ndarray:
+    """Force on the WORKPIECE in the workpiece frame, (n_t, 3), at one sampled tool position
+    with pass frame ``frame_rows`` (rows x_p, y_p, z_p) and its ``engagement``."""
+    return -cutting_force_pass_frame(cut, time_s, engagement=engagement) @ np.asarray(frame_rows)

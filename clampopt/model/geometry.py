@@ -108,6 +108,11 @@ class ToolPath:
     tool_radius_m: float
     axial_depth_m: float
 
+    source = "stripes"  # the tool-path source (a G-code program: clampopt.toolpath.passes)
+
+    def description(self) -> str:
+        return f"stripe generator ({self.n_levels} levels x {self.n_stripes} stripes, level-major)"
+
     @property
     def feed_axis(self) -> tuple[int, float]:
         return _signed_axis(self.pass_direction)
@@ -246,6 +251,12 @@ class Workpiece:
     def after_all_passes(self) -> MassProperties:
         """Mass properties of the finished part (every pass removed)."""
         return self.mass_properties(self.tool_path.removed_boxes(self.tool_path.n_passes + 1))
+
+    def pass_samples(self, case, pass_index: int, spacing_m: float):
+        """The sampled tool positions of pass ``k`` (:class:`clampopt.toolpath.source.PassSamples`)."""
+        from clampopt.toolpath.stripes import stripe_pass_samples
+
+        return stripe_pass_samples(case, pass_index, spacing_m)
 
 
 def surface_distance_m(block: Box, point_m) -> tuple[float, int, float]:

@@ -24,7 +24,7 @@ import scipy.linalg
 
 from clampopt.kernels.timedomain import PassMatrices, Stepping, integrate_linear_pass
 from clampopt.model.case import Case
-from clampopt.model.cutting import pass_frame, revolution_times, tool_params, workpiece_cutting_force
+from clampopt.model.cutting import pass_frame, position_cutting_force, revolution_times, tool_params
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.fixture import wrench_matrix
 from clampopt.model.statics import solve_static, static_problem
@@ -53,19 +53,23 @@ class PassSetup:
     """Clamp-force independent data of one pass, at ``n_pos`` sampled tool positions."""
 
     pass_index: int
-    fronts_m: np.ndarray  # (n_pos,) cut-front coordinate along the feed axis
+    fronts_m: np.ndarray  # (n_pos,) position along the pass (stripes: the cut-front coordinate)
     tool_position_m: np.ndarray  # (n_pos, 3) cutting point
     masses: tuple  # MassProperties per position
     mass_matrix: np.ndarray  # (n_pos, 6, 6)
     wrench: np.ndarray  # (n_pos, 6, 3 n_c), about each position's centre of mass
     problems: tuple  # StaticProblem per position
     time_s: np.ndarray  # (n_t,) one spindle revolution
-    force_n: np.ndarray  # (n_t, 3) kinematic force on the workpiece, workpiece frame
+    force_n: np.ndarray  # (n_t, 3) kinematic force on the workpiece, workpiece frame, at the position of the largest
     generalized_force: np.ndarray  # (n_pos, n_t, 6) about the centre of mass
     harmonic_index: np.ndarray  # (n_h,) spindle-frequency multiples kept (0 = mean)
     force_harmonics: np.ndarray  # (n_pos, n_h, 6) complex, rfft coefficients / n_t
     spindle_omega_rad_per_s: float
-    axial_depth_m: float
+    axial_depth_m: float  # the deepest cut of the pass
+    position_force_n: np.ndarray | None = None  # (n_pos, n_t, 3) the kinematic force at every position
+    frames: np.ndarray | None = None  # (n_pos, 3, 3) pass frame rows x_p, y_p, z_p at every position
+    engagement: tuple = ()  # clampopt.toolpath.source.Engagement per position
+    static_knots: np.ndarray | None = None  # positions solved exactly by static_along_pass (default: ends)
 
     @property
     def n_positions(self) -> int:
@@ -75,45 +79,60 @@ class PassSetup:
 def pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
                steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
     """Precompute a pass: sampled positions (start and end included, spacing at most
-    ``spacing_m``), mass properties, wrenches, kinematic force and its harmonics."""
+    ``spacing_m``) with their mass properties, pass frames and engagement from the tool-path
+    source (:meth:`clampopt.model.geometry.Workpiece.pass_samples`), wrenches, the kinematic
+    force at every position and its harmonics."""
     an = case.analysis
     spacing = spacing_m if spacing_m is not None else an.sample_spacing_m
     n_s = steps_per_tooth or an.steps_per_tooth
     n_harm = harmonics or an.harmonics
-    tp = case.workpiece.tool_path
-    fronts = tp.fronts_m(spacing)
-    stripe = tp.stripe_box(pass_index)
-    depth = min(case.cutting.axial_depth_m, float(stripe.size_m[2]))
-    points = np.array([tp.tool_point_m(pass_index, s) for s in fronts])
-    masses = tuple(case.workpiece.at_pass(pass_index, s) for s in fronts)
+    samples = case.workpiece.pass_samples(case, pass_index, spacing)
+    points, masses = samples.tool_point_m, samples.masses
     fx = case.fixture
     wr = np.stack([wrench_matrix(fx.positions_m, fx.frames, m.center_of_mass_m) for m in masses])
     problems = tuple(static_problem(fx, m, case.gravity_m_per_s2) for m in masses)
     t = revolution_times(case.cutting, n_s)
-    force = workpiece_cutting_force(case, t, depth)
+    forces = _position_forces(case, t, samples)
     arms = points - np.array([m.center_of_mass_m for m in masses])
-    gen = np.einsum("pij,ti->ptj", point_map(arms), force)  # (n_pos, n_t, 6)
+    gen = np.einsum("pij,pti->ptj", point_map(arms), forces)  # (n_pos, n_t, 6)
     spectrum = np.fft.rfft(gen, axis=1) / len(t)
     n_teeth = case.cutting.flutes
     has_runout = bool(np.any(case.cutting.runout_m != 0))
     step = 1 if has_runout else n_teeth
     idx = np.arange(0, min(n_harm * n_teeth, spectrum.shape[1] - 1) + 1, step)
+    peak = int(np.argmax(np.abs(forces).max(axis=(1, 2))))
     return PassSetup(
         pass_index=pass_index,
-        fronts_m=fronts,
+        fronts_m=samples.path_m,
         tool_position_m=points,
         masses=masses,
         mass_matrix=np.stack([mass_matrix(m) for m in masses]),
         wrench=wr,
         problems=problems,
         time_s=t,
-        force_n=force,
+        force_n=forces[peak],
         generalized_force=gen,
         harmonic_index=idx,
         force_harmonics=spectrum[:, idx, :],
         spindle_omega_rad_per_s=2 * np.pi * case.cutting.spindle_speed_rpm / 60.0,
-        axial_depth_m=depth,
+        axial_depth_m=max(e.axial_depth_m for e in samples.engagement),
+        position_force_n=forces,
+        frames=samples.frames,
+        engagement=samples.engagement,
+        static_knots=samples.static_knots,
     )
+
+
+def _position_forces(case: Case, t, samples) -> np.ndarray:
+    """Kinematic force on the workpiece (n_pos, n_t, 3), each distinct engagement computed once."""
+    out = np.zeros((samples.n_positions, len(t), 3))
+    cache: dict = {}
+    for p, (eng, frame) in enumerate(zip(samples.engagement, samples.frames)):
+        key = (eng.arcs_rad.tobytes(), eng.axial_depth_m, eng.feed_per_tooth_m, frame.tobytes())
+        if key not in cache:
+            cache[key] = position_cutting_force(case.cutting, t, frame, eng)
+        out[p] = cache[key]
+    return out
 
 
 @dataclass(frozen=True)
@@ -144,23 +163,30 @@ def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> 
     are solved exactly at the start and the end of the pass and linearly interpolated in
     between: force equilibrium stays exact (the mass is linear in the front position), the
     moment residual is second order (the removed part's centroid moves with the front);
-    tests bound both against exact solves. ``exact=True`` solves at each position."""
+    tests bound both against exact solves. A source whose mass changes more along a pass (a
+    G-code level) gives more knots (``setup.static_knots``: every 0.05 % of mass change),
+    interpolated piecewise. ``exact=True`` solves at each position."""
     fc = np.asarray(clamp_forces_n, float)
     laws = setup.problems[0].laws
-    if exact or setup.n_positions <= 2:
-        sols, warm = [], None
-        for pr in setup.problems:
-            warm = solve_static(pr, fc, warm_start=warm)
-            sols.append(warm)
-        p = np.stack([x.normal_force_n for x in sols])
-        q = np.stack([x.tangential_force_n for x in sols])
-    else:
-        first = solve_static(setup.problems[0], fc)
-        last = solve_static(setup.problems[-1], fc, warm_start=first)
-        sols = [first, last]
-        w = ((setup.fronts_m - setup.fronts_m[0]) / (setup.fronts_m[-1] - setup.fronts_m[0]))[:, None]
-        p = (1 - w) * first.normal_force_n + w * last.normal_force_n
-        q = (1 - w[..., None]) * first.tangential_force_n + w[..., None] * last.tangential_force_n
+    n = setup.n_positions
+    knots = np.array([0, n - 1]) if setup.static_knots is None else np.asarray(setup.static_knots, int)
+    if exact or n <= 2 or len(knots) >= n:
+        knots = np.arange(n)
+    sols, warm = [], None
+    for k in knots:
+        warm = solve_static(setup.problems[k], fc, warm_start=warm)
+        sols.append(warm)
+    kp = np.stack([x.normal_force_n for x in sols])
+    kq = np.stack([x.tangential_force_n for x in sols])
+    if len(knots) == n:
+        p, q = kp, kq
+    else:  # linear in the position along the pass between the knots
+        s = setup.fronts_m
+        seg = np.clip(np.searchsorted(knots, np.arange(n), side="right") - 1, 0, len(knots) - 2)
+        s0, s1 = s[knots[seg]], s[knots[seg + 1]]
+        w = np.where(s1 != s0, (s - s0) / np.where(s1 != s0, s1 - s0, 1.0), 0.0)[:, None]
+        p = (1 - w) * kp[seg] + w * kp[seg + 1]
+        q = (1 - w[..., None]) * kq[seg] + w[..., None] * kq[seg + 1]
     return PassStatics(p, q, laws.normal_approach_m(p), laws.stiffness_n_per_m(p), tuple(sols))
 
 
@@ -320,6 +346,10 @@ def time_domain(case: Case, setup: PassSetup, dyn: PassDynamics, steps_per_tooth
     ``flexible``: a :class:`clampopt.fe.response.FlexiblePassModel`; the workpiece is
     then its lowest modes (modal coordinates, no static correction), ``dyn`` is not used
     for the workpiece and ``displacement`` holds the modal coordinates."""
+    if case.tool_path.source != "stripes":
+        raise ValueError("simulate --time-domain follows the stripe generator's straight pass at one feed and "
+                         f"engagement; this configuration's tool path is a {case.tool_path.source} program: use the "
+                         "steady state (simulate without --time-domain) or the nonlinear check (--nonlinear)")
     cut = case.cutting
     n_s = steps_per_tooth or case.analysis.steps_per_tooth
     dt = cut.tooth_period_s / n_s

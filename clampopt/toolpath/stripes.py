@@ -1,0 +1,77 @@
+"""The built-in stripe generator as a tool-path source, and written out as G-code
+(docs/model.md Sections 9 and 11).
+
+The generator's pass ``k`` is its stripe: positions along the feed axis at the cut front, the
+pass frame of :func:`clampopt.model.cutting.pass_frame`, the engagement of the configured
+radial depth (one arc, :func:`clampopt.model.cutting.engagement_angles`) and axial depth
+(capped by the level), the exact box-removal mass properties.
+
+:func:`stripe_program` writes the same path as a program: per pass a rapid to the start above
+the block, a plunge at a quarter of the feed to the level (a feed move: where the generator's
+cutter overlaps the pocket's walls, as on a closed pocket, it cuts them), the stripe at the feed, a rapid retract; tool
+centre and tip as the generator's cutting point (the tool axis one radius back from the
+stripe's leading edge, the tip at the level's bottom). M3 when the generator's pass frame has
+``z_p = +z`` (clockwise seen from above), else M4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clampopt.toolpath.source import Engagement, PassSamples, static_knots
+
+#: clearance of the rapid approach above the block's top face (mm)
+CLEARANCE_MM = 5.0
+
+
+def stripe_pass_samples(case, pass_index: int, spacing_m: float) -> PassSamples:
+    """The generator's pass ``k`` sampled every ``spacing_m`` at most (start and end included)."""
+    from clampopt.model.cutting import engagement_angles, pass_frame
+
+    tp, wp, cut = case.workpiece.tool_path, case.workpiece, case.cutting
+    fronts = tp.fronts_m(spacing_m)
+    stripe = tp.stripe_box(pass_index)
+    depth = min(cut.axial_depth_m, float(stripe.size_m[2]))
+    frame = pass_frame(tp.pass_direction, tp.stripe_direction, cut.down_milling).rotation
+    st, ex = engagement_angles(cut.radial_depth_m, cut.diameter_m, cut.down_milling)
+    eng = Engagement(np.array([[st, ex]]), depth, cut.feed_per_tooth_m)
+    masses = tuple(wp.at_pass(pass_index, s) for s in fronts)
+    n = len(fronts)
+    return PassSamples(fronts, np.array([tp.tool_point_m(pass_index, s) for s in fronts]), masses,
+                       np.broadcast_to(frame, (n, 3, 3)).copy(), (eng,) * n, np.array([0, n - 1]))
+
+
+def stripe_program(case, feed_mm_per_min: float | None = None, plunge_feed_mm_per_min: float | None = None) -> str:
+    """The stripe generator's tool path of ``case`` as a G-code program (workpiece coordinates:
+    program zero at the workpiece origin, G54)."""
+    from clampopt.model.cutting import pass_frame
+
+    tp, cut, block = case.workpiece.tool_path, case.cutting, case.workpiece.block
+    feed = feed_mm_per_min or cut.feed_rate_m_per_s * 1e3 * 60.0
+    plunge = plunge_feed_mm_per_min or feed / 4.0
+    frame = pass_frame(tp.pass_direction, tp.stripe_direction, cut.down_milling).rotation
+    spindle = "M3" if frame[2, 2] > 0 else "M4"
+    safe_z = block.upper_m[2] * 1e3 + CLEARANCE_MM
+    f_axis, _ = tp.feed_axis
+    start, end = tp.pass_start_end_m()
+    out = ["%", "O1700 (clampopt stripe generator: %d passes, %d levels x %d stripes)"
+           % (tp.n_passes, tp.n_levels, tp.n_stripes),
+           "G21 G90 G17 G94 G40 G49 G80", "G54", "T1 M6", f"S{cut.spindle_speed_rpm:g} {spindle}",
+           f"G0 Z{safe_z:.4f}"]
+    for k in range(1, tp.n_passes + 1):
+        level, stripe = tp.level_and_stripe(k)
+        p0 = tp.tool_point_m(k, start)
+        p1 = tp.tool_point_m(k, end)
+        depth = min(cut.axial_depth_m, float(tp.stripe_box(k).size_m[2]))
+        tip_z = (p0[2] - depth / 2.0) * 1e3
+        out.append(f"(pass {k}: level {level} stripe {stripe})")
+        out.append(f"G0 X{p0[0] * 1e3:.4f} Y{p0[1] * 1e3:.4f}")
+        out.append(f"G1 Z{tip_z:.4f} F{plunge:g}")
+        axis = "XY"[f_axis]
+        out.append(f"G1 {axis}{p1[f_axis] * 1e3:.4f} F{feed:g}")
+        out.append(f"G0 Z{safe_z:.4f}")
+    out += ["M5", "M30", "%"]
+    return "\n".join(out) + "\n"
+
+
+__all__ = ["stripe_pass_samples", "stripe_program", "static_knots"]
