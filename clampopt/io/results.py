@@ -44,7 +44,10 @@ def input_digest(case: Case, options: dict) -> dict:
     """What produced a result, as the root attributes ``input_*``: the configuration's
     content (its validated spec, so comments and formatting do not count), the command's
     options (JSON) and the result-schema version, with the digest over all three."""
-    config_sha = _sha256(case.spec.model_dump(mode="json"))
+    content = case.spec.model_dump(mode="json")
+    if getattr(case.tool_path, "program_sha256", None):  # a G-code program's text is an input too
+        content["gcode_program_sha256"] = case.tool_path.program_sha256
+    config_sha = _sha256(content)
     options_json = json.dumps(options, sort_keys=True, default=str)
     digest = _sha256({"config": config_sha, "options": options_json, "schema_version": SCHEMA_VERSION})
     return {"input_digest": digest, "input_config_sha256": config_sha, "input_options": options_json,
@@ -242,12 +245,14 @@ def write_simulate(f: h5py.File, setup, dyn, resp, tooth_frequency_hz: float, cl
     n_pos = setup.n_positions
     put(g, "clamp_forces_n", clamp_forces_n, "N")
     put(g, "tool_position_m", setup.tool_position_m, "m", "cutting point (tool axis, mid axial depth)")
-    put(g, "front_m", setup.fronts_m, "m", "cut-front coordinate along the feed axis")
+    put(g, "front_m", setup.fronts_m, "m", "position along the pass (stripes: cut-front coordinate along the "
+        "feed axis; a program: path length from the pass start)")
     put(g, "time_s", setup.time_s, "s", "one spindle revolution")
     put(g, "tooth_frequency_hz", tooth_frequency_hz, "Hz")
     put(g, "harmonic_index", setup.harmonic_index, "1", "spindle-frequency multiples in the steady response")
-    put(g, "cutting_force_n", np.broadcast_to(setup.force_n, (n_pos,) + setup.force_n.shape), "N",
-        "kinematic force on the workpiece, workpiece frame")
+    forces = setup.position_force_n if setup.position_force_n is not None else \
+        np.broadcast_to(setup.force_n, (n_pos,) + setup.force_n.shape)
+    put(g, "cutting_force_n", forces, "N", "kinematic force on the workpiece, workpiece frame")
     if hasattr(resp, "modal_displacement"):  # flexible workpiece through its lowest modes
         g.attrs["workpiece_model"] = "flexible"
         put(g, "workpiece_model", "flexible", "")

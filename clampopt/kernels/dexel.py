@@ -252,7 +252,8 @@ def engagement(tip, xp, yp, segs, limit, extra, bs, bi, index, radius, z_top, bl
     rad. A run of one sample at ``phi = 0`` or ``pi`` is a wall the cutter only touches
     (a finished wall at exactly one radius from the path) and is not an arc. ``block`` =
     (x_lo, y_lo, x_hi, y_hi). Returns (number of arcs, axial depth: the deepest material
-    over the arcs' samples)."""
+    over the arcs' samples inside ``(0, pi)``: at the ends of the half turn the rim is tangent
+    to the path's offset, where a finished wall above the level stands)."""
     n_arcs = 0
     depth = 0.0
     step = math.pi / (n_angles - 1)
@@ -269,7 +270,8 @@ def engagement(tip, xp, yp, segs, limit, extra, bs, bi, index, radius, z_top, bl
             if run_start < 0:
                 run_start = k
                 run_depth = 0.0
-            run_depth = max(run_depth, d)
+            if 0 < k < n_angles - 1:  # phi = 0 or pi: a wall the rim may only touch (a finished wall)
+                run_depth = max(run_depth, d)
             continue
         if run_start < 0:
             continue
@@ -318,7 +320,8 @@ def engagement_reference(tip, xp, yp, segs, limit, extra, radius, z_top, block, 
                 j += 1
             if not (j == k and (k == 0 or k == n_angles - 1)):
                 arcs.append((phi[k], phi[j]))
-                depth = max(depth, float(d[k:j + 1].max()))
+                inner = d[max(k, 1):min(j + 1, n_angles - 1)]
+                depth = max(depth, float(inner.max()) if inner.size else 0.0)
             k = j + 1
         else:
             k += 1

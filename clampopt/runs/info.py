@@ -58,7 +58,7 @@ class InfoRun:
         tp, wp = self.case.tool_path, self.case.workpiece
         first, last = wp.at_pass(1), wp.at_pass(tp.n_passes)
         done = wp.after_all_passes()
-        return [f"passes: {tp.n_passes} ({tp.n_levels} levels x {tp.n_stripes} stripes, level-major)",
+        return [f"passes: {tp.n_passes} ({tp.description()})",
                 f"removed volume fraction after the last pass: {done.removed_volume_fraction:.4f}",
                 f"mass at the start of pass 1: {first.mass_kg:.3f} kg; at the start of pass {tp.n_passes}: "
                 f"{last.mass_kg:.3f} kg; finished part: {done.mass_kg:.3f} kg"]

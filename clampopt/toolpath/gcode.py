@@ -271,6 +271,7 @@ def _block(st: _State, words, line: int, moves: list, speeds: list) -> bool:
     m_words = [(v, w) for letter, v, w in words if letter == "M"]
     axes: dict = {}
     written: dict = {}
+    unknown: list[str] = []
     motion_here = None
     for letter, value, w in words:
         if letter in "XYZIJKR":
@@ -298,7 +299,7 @@ def _block(st: _State, words, line: int, moves: list, speeds: list) -> bool:
         elif letter in "GM":
             continue
         else:
-            raise GcodeError(line, w, f"word {letter} is not read; supported: {SUPPORTED}")
+            unknown.append(w)
     for value, w in g_words:
         code = round(value, 1)
         whole = int(code)
@@ -350,6 +351,8 @@ def _block(st: _State, words, line: int, moves: list, speeds: list) -> bool:
             st.tool_loaded = st.tool
         elif code in (2, 30):
             end = True
+    if unknown:
+        raise GcodeError(line, unknown[0], f"word {unknown[0][0]} is not read; supported: {SUPPORTED}")
     if motion_here is not None:
         st.motion = motion_here
     moving = any(k in axes for k in "XYZ")
@@ -363,17 +366,17 @@ def _block(st: _State, words, line: int, moves: list, speeds: list) -> bool:
         scale = INCH_MM if st.inch else 1.0
         start = st.position.copy()
         target = start.copy()
+        known_before = all(st.known)
         for i, k in enumerate("XYZ"):
             if k in axes:
                 target[i] = axes[k] * scale if st.absolute else start[i] + axes[k] * scale
                 st.known[i] = True
-        if not all(st.known):
+        if not known_before:
             # the tool's position before the program is not known: positioning rapids until every
             # axis has been given (the usual G0 X Y, then G43 Z H) are not moves of the path
             if st.motion != 0:
-                missing = "".join(k for i, k in enumerate("XYZ") if not st.known[i])
-                raise GcodeError(line, f"G{st.motion}", f"a feed move from an unknown position ({missing} not given "
-                                 "yet): position every axis with G0 first")
+                raise GcodeError(line, f"G{st.motion}", "a feed move from an unknown position (the tool's position "
+                                 "before the program is not known): position every axis with G0 first")
             st.position = target
             return end
         if st.motion != 0 and st.feed_mm_per_min <= 0:

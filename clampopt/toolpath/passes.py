@@ -3,8 +3,9 @@ passes and sampled for the model (docs/model.md Section 11).
 
 A **pass** is a feed move (G1/G2/G3) that removes material, consecutive collinear straight
 moves merged; a plunge (a feed move without XY motion) joins the pass it enters. With
-``passes: levels`` every material-removing feed move at the same lowest tip height (one
-Z level, helical or ramped entries included) is one pass. Rapid moves must not cut (a rapid
+``passes: levels`` the material-removing feed moves at one Z level, from the helical, ramped
+or plunging entry that descends to it (moves whose Z changes join the level that follows)
+up to the next level, are one pass. Rapid moves must not cut (a rapid
 into the material is a collision and refused, naming its line).
 
 Pass ``k`` is evaluated at positions spaced at most ``analysis.sample_spacing_mm`` along its
@@ -320,14 +321,13 @@ def _split_passes(moves, rows, moments, cutting_moves, mode: str) -> list[GcodeP
         if mv.kind == "rapid" or moments[k, 0] <= CUT_TOLERANCE_M3:
             continue
         row = rows[k]
-        plunge = row[0] == KIND_LINE and math.hypot(row[4] - row[1], row[5] - row[2]) < 1e-12
-        if plunge:
+        entry = _is_plunge(row) or (mode == "levels" and abs(row[6] - row[3]) > LEVEL_TOL_M)
+        if entry:  # plunges (and, by level, ramps and helices) enter the pass that follows
             pending.append(k)
             continue
         z = min(row[3], row[6])
         if mode == "levels":
-            if current and abs(min(min(rows[m][3], rows[m][6]) for m in current if not _is_plunge(rows[m]))
-                               - z) > LEVEL_TOL_M:
+            if current and abs(_level_of(rows, current) - z) > LEVEL_TOL_M:
                 close()
         elif current and (pending or current[-1] != k - 1 or not _collinear(rows[current[-1]], row)):
             close()
@@ -338,6 +338,12 @@ def _split_passes(moves, rows, moments, cutting_moves, mode: str) -> list[GcodeP
         current.extend(pending)
     close()
     return [p for p in passes if any(_xy_len_row(rows[cutting_moves[c]]) > 0 for c in p.cutting)]
+
+
+def _level_of(rows, moves) -> float:
+    """The Z level of a pass's moves: the height of its moves at constant Z."""
+    flat = [rows[m][3] for m in moves if abs(rows[m][6] - rows[m][3]) <= LEVEL_TOL_M and not _is_plunge(rows[m])]
+    return min(flat) if flat else min(min(rows[m][3], rows[m][6]) for m in moves)
 
 
 def _is_plunge(row) -> bool:
