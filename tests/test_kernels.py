@@ -406,3 +406,105 @@ def test_kernels_with_linear_laws_match_references():
     assert out.p[1] == 0.0
     for i in (2, 4):
         assert out.p[i] == pytest.approx((cp.delta[i] - d[3 * i + 2]) / cp.lin[i], rel=1e-14)
+
+
+# --------------------------------------------------------------------------- in-process workpiece (dexel)
+
+
+def random_segments(rng, n):
+    """Lines and arcs (helical too) over a 60 mm square, tips between 5 and 10 mm."""
+    out = []
+    for _ in range(n):
+        row = np.zeros(12)
+        z0, z1 = rng.uniform(0.005, 0.010, 2)
+        if rng.uniform() < 0.5:
+            row[1:3], row[4:6] = rng.uniform(-0.03, 0.03, 2), rng.uniform(-0.03, 0.03, 2)
+        else:
+            row[0] = 1.0
+            row[7:9], row[9] = rng.uniform(-0.01, 0.01, 2), rng.uniform(0.002, 0.02)
+            row[10], row[11] = rng.uniform(-np.pi, np.pi), rng.choice([-1, 1]) * rng.uniform(0.2, 2 * np.pi)
+            a1 = row[10] + row[11]
+            row[1:3] = row[7:9] + row[9] * np.array([np.cos(row[10]), np.sin(row[10])])
+            row[4:6] = row[7:9] + row[9] * np.array([np.cos(a1), np.sin(a1)])
+        row[3], row[6] = z0, z1
+        out.append(row)
+    return np.array(out)
+
+
+def test_cover_height_matches_sampled_reference():
+    from clampopt.kernels.dexel import cover_height, cover_height_reference
+
+    rng = np.random.default_rng(7)
+    radius = 0.006
+    for seg in random_segments(rng, 40):
+        q = rng.uniform(-0.04, 0.04, (60, 2))
+        ref = cover_height_reference(seg, q[:, 0], q[:, 1], radius)
+        got = np.array([cover_height(seg, x, y, radius) for x, y in q])
+        both = np.isfinite(ref) & np.isfinite(got)
+        # the reference samples 4001 parameters: it can miss a cover thinner than a sample
+        assert np.mean(np.isfinite(ref) == np.isfinite(got)) > 0.97
+        dz = abs(seg[6] - seg[3])
+        np.testing.assert_allclose(got[both], ref[both], atol=dz / 4000 * 2 + 1e-15)
+
+
+def test_remove_segment_matches_reference_and_its_moments():
+    from clampopt.kernels.dexel import remove_segment, remove_segment_reference
+
+    rng = np.random.default_rng(8)
+    grid = np.array([-0.04, -0.035, 0.0011, 0.0013, 0.0])
+    height = rng.uniform(0.006, 0.012, (73, 54))
+    for seg in random_segments(rng, 6):
+        ref_h, ref_m = remove_segment_reference(height, tuple(grid), seg, 0.006)
+        got_h = height.copy()
+        mom = np.zeros(13)
+        remove_segment(got_h, grid, seg, 0.006, mom)
+        changed = (ref_h != height) | (got_h != height)
+        # same cells lowered, to the sampled reference's precision in height
+        assert np.mean((ref_h != height) == (got_h != height)) > 0.99
+        np.testing.assert_allclose(got_h[changed & (ref_h != height) & (got_h != height)],
+                                   ref_h[changed & (ref_h != height) & (got_h != height)], atol=5e-6)
+        # the moments of what was removed are those of the columns' boxes (numpy of the kernel's heights)
+        xc = grid[0] + (np.arange(height.shape[0]) + 0.5) * grid[2]
+        yc = grid[1] + (np.arange(height.shape[1]) + 0.5) * grid[3]
+        gx, gy = np.meshgrid(xc, yc, indexing="ij")
+        dz = height - got_h
+        assert mom[0] == pytest.approx(np.sum(dz) * grid[2] * grid[3], rel=1e-12)
+        assert mom[1] == pytest.approx(np.sum(dz * gx) * grid[2] * grid[3], rel=1e-10, abs=1e-18)
+        assert mom[3] == pytest.approx(np.sum((height**2 - got_h**2) / 2) * grid[2] * grid[3], rel=1e-12)
+        height = got_h
+
+
+def test_engagement_matches_brute_force_reference():
+    from clampopt.kernels.dexel import engagement, engagement_reference
+    from clampopt.model.geometry import Box
+    from clampopt.toolpath.engagement import SegmentIndex, point_and_tangent, sub_segment
+    from clampopt.toolpath.source import pass_frame_rows
+
+    rng = np.random.default_rng(9)
+    block = Box(np.array([-0.05, -0.05, 0.0]), np.array([0.05, 0.05, 0.012]))
+    segs = random_segments(rng, 25)
+    radius = 0.006
+    index = SegmentIndex.build(segs, block, radius, bucket_m=0.007)
+    box = np.array([-0.05, -0.05, 0.05, 0.05])
+    checked = 0
+    for k in range(5, 25):
+        u = float(rng.uniform(0.1, 0.9))
+        seg = segs[k]
+        extra = sub_segment(seg, 0.0, u)
+        tip, t = point_and_tangent(seg, u)
+        if np.linalg.norm(t) == 0:
+            continue
+        frame = pass_frame_rows(t, bool(rng.uniform() < 0.5))
+        arcs = np.zeros((16, 2))
+        n, depth = engagement(tip, frame[0, :2].copy(), frame[1, :2].copy(), segs, k, extra, index.bucket_start,
+                              index.bucket_items, index.index, radius, 0.012, box, 361, 1e-6, arcs)
+        ref_arcs, ref_depth = engagement_reference(tip, frame[0], frame[1], segs, k, extra, radius, 0.012, box,
+                                                   n_angles=3601, min_depth=1e-6)
+        wide = ref_arcs[(ref_arcs[:, 1] - ref_arcs[:, 0]) > np.radians(1.0)] if ref_arcs.size else ref_arcs
+        got = arcs[:n]
+        got_wide = got[(got[:, 1] - got[:, 0]) > np.radians(1.0)]
+        assert got_wide.shape == wide.shape
+        np.testing.assert_allclose(got_wide, wide, atol=np.radians(0.3))
+        assert depth == pytest.approx(ref_depth, abs=2e-5)
+        checked += 1
+    assert checked >= 10
