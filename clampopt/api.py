@@ -45,11 +45,13 @@ from clampopt.runs.schedule import MissingPassesError, MixedInputsError, Schedul
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate
 from clampopt.runs.stability import StabilityRun, run_stability
 from clampopt.runs.static import StaticRun, run_static
+from clampopt.runs.toolpath import ToolpathRun, export_gcode, run_toolpath
 
 __all__ = [
     "Case", "ConfigError", "InfoRun", "MissingPassesError", "MixedInputsError", "ModalRun", "OptimizeOptions", "OptimizeRun", "OptionError",
-    "ScheduleRun", "SimulateRun", "StabilityRun", "StaticInfeasibleError", "StaticRun", "default_path",
+    "ScheduleRun", "SimulateRun", "StabilityRun", "StaticInfeasibleError", "StaticRun", "ToolpathRun", "default_path",
+    "export_gcode",
     "load_config", "optimize_options", "parse_pass_range", "plot_comparison", "reuse_reason", "run_info",
     "run_modal", "run_optimize",
-    "run_optimize_passes", "run_schedule", "run_simulate", "run_stability", "run_static", "study_dir",
+    "run_optimize_passes", "run_schedule", "run_simulate", "run_stability", "run_static", "run_toolpath", "study_dir",
 ]

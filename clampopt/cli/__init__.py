@@ -1,7 +1,7 @@
 """Command-line interface: a thin layer over :mod:`clampopt.runs` (``main(argv)`` for tests).
 
 Each command is one module (``info``, ``static``, ``modal``, ``simulate``, ``stability``,
-``optimize``, ``schedule``, ``schema``) that parses its options, calls its one library function, prints the summary,
+``optimize``, ``schedule``, ``toolpath``, ``schema``) that parses its options, calls its one library function, prints the summary,
 writes the result file and the plots, and sets the exit status; what they share is in
 ``_common``.
 
@@ -27,6 +27,7 @@ from clampopt.cli.schema import schema
 from clampopt.cli.simulate import simulate
 from clampopt.cli.stability import stability
 from clampopt.cli.static import static
+from clampopt.cli.toolpath import toolpath
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Minimum clamping forces for a fixtured workpiece under milling vibration.")
@@ -46,7 +47,7 @@ def _group(version: bool = typer.Option(False, "--version", callback=_version, i
     """Minimum clamping forces for a fixtured workpiece under milling vibration."""
 
 
-for _command in (info, static, modal, simulate, stability, optimize, schedule, schema):
+for _command in (info, static, modal, simulate, stability, optimize, schedule, toolpath, schema):
     app.command()(_command)
 
 

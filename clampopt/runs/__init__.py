@@ -10,6 +10,8 @@ command        call                                           result
 ``optimize``   :func:`clampopt.runs.optimize.run_optimize`     :class:`OptimizeRun`
                (:func:`~clampopt.runs.optimize.run_optimize_passes` for several passes)
 ``schedule``   :func:`clampopt.runs.schedule.run_schedule`     :class:`ScheduleRun`
+``toolpath``   :func:`clampopt.runs.toolpath.run_toolpath`     :class:`ToolpathRun`
+               (:func:`~clampopt.runs.toolpath.export_gcode`: the stripes as G-code)
 =============  =============================================  ==================
 
 Each call takes a loaded :class:`~clampopt.model.case.Case` and plain arguments (pass index
