@@ -317,3 +317,57 @@ def test_exported_program_reproduces_the_first_pass_optimum(shoulder, tmp_path):
 
 
 CUT = load_config(POCKET).cutting
+
+
+# --------------------------------------------------------------------------- commands on a program
+
+SMALL = HEADER + "G0 X-170 Y0\nG0 Z145\nG1 X170 F6000\nG0 Z160\nG0 X-170 Y-12.7\nG1 Z145 F6000\nG1 X170\n"
+
+
+def test_toolpath_command_writes_passes_engagement_and_height_map(tmp_path, capsys):
+    import h5py
+
+    cfg = gcode_config(tmp_path, SMALL)
+    out = tmp_path / "tp" / "toolpath.h5"
+    assert main(["toolpath", str(cfg), "--pass", "2", "-o", str(out)]) == 0
+    assert (tmp_path / "tp" / "toolpath.png").exists()
+    with h5py.File(out) as f:
+        g = f["toolpath"]
+        for name, ds in list(g.items()) + list(g["pass"].items()) + list(g["workpiece"].items()):
+            if isinstance(ds, h5py.Dataset):
+                assert "units" in ds.attrs, name
+        np.testing.assert_allclose(g["pass_start_m"][0], [-0.17, 0.0, 0.145])
+        removed = g["removed_volume_m3"][()]
+        # a slot through the block (0.5 mm cells: its two sides sampled within half a cell)
+        assert removed[0] == 0.0 and abs(removed[1] - 0.3 * 0.0254 * 0.005) <= 2 * 0.3 * 0.00025 * 0.005
+        arcs = g["pass/arc_angles_rad"][()]
+        inside = np.abs(g["pass/tool_point_m"][:, 0]) < 0.15 - R_MM * 1e-3
+        np.testing.assert_allclose(arcs[inside, 0], np.tile([math.pi / 2, math.pi], (int(inside.sum()), 1)), atol=1e-9)
+        h = g["workpiece/height_m"][()]
+        assert h.min() == pytest.approx(0.145) and h.max() == pytest.approx(0.15)
+
+
+def test_gcode_export_of_the_example_and_its_refusal_for_a_program(tmp_path, capsys):
+    out = tmp_path / "stripes.nc"
+    assert main(["toolpath", str(POCKET), "--gcode", str(out)]) == 0
+    prog = parse_program(out.read_text())
+    assert sum(m.kind == "line" and m.end_mm[2] == m.start_mm[2] for m in prog.moves) == 480
+    cfg = gcode_config(tmp_path, SMALL)
+    assert main(["toolpath", str(cfg), "--gcode", str(tmp_path / "again.nc")]) == 2
+    assert "stripe generator" in capsys.readouterr().err and not (tmp_path / "again.nc").exists()
+
+
+@pytest.mark.slow
+def test_every_command_runs_on_a_program(tmp_path, capsys):
+    cfg = gcode_config(tmp_path, SMALL)
+    for argv in (["static", "--pass", "2"], ["modal", "--pass", "all", "--no-plots"],
+                 ["stability", "--pass", "2", "--criterion", "liftoff-restraint", "--no-plots"],
+                 ["simulate", "--pass", "first", "--no-plots"],
+                 ["optimize", "--pass", "all", "--criterion", "liftoff-restraint", "--no-plots", "--quiet"],
+                 ["schedule"]):
+        code = main([argv[0], str(cfg)] + argv[1:])
+        assert code in (0, 3, 4), argv  # 4: the full slot of pass 1 chatters at 5 mm (a result)
+    assert main(["simulate", str(cfg), "--time-domain"]) == 2
+    assert main(["simulate", str(cfg), "--model", "flexible"]) == 2
+    err = capsys.readouterr().err
+    assert "--time-domain follows the stripe generator" in err and "rigid workpiece" in err and "Traceback" not in err

@@ -546,5 +546,11 @@ def pass_lobes(case, setup, dyn, speeds_rpm, position_index: int = 0, intervals_
                depth_max_m: float = 0.05, progress=None):
     """Stability lobes of the cutter and the fixtured workpiece at one sampled position."""
     m = intervals_per_period or case.analysis.chatter_intervals
+    cut = milling_cut(case)
+    if case.tool_path.source != "stripes":  # the immersion of that position (the first that cuts)
+        cutting = [i for i, e in enumerate(setup.engagement) if not e.in_air]
+        if cutting and setup.engagement[position_index].in_air:
+            position_index = cutting[0]
+        cut = milling_cut(case, engagement=setup.engagement[position_index])
     system = cutting_point_system(case, setup, dyn, position_index)
-    return stability_lobes(system, speeds_rpm, milling_cut(case), m, depth_max_m=depth_max_m, progress=progress)
+    return stability_lobes(system, speeds_rpm, cut, m, depth_max_m=depth_max_m, progress=progress)

@@ -212,6 +212,10 @@ def run_simulate(case: Case, pass_index: int | str = 1, clamp_forces_n=None, mod
     k = resolve_pass(case, pass_index)
     forces = clamp_forces(case, clamp_forces_n)
     model = workpiece_model(case, model)
+    if time_domain and case.tool_path.source != "stripes":
+        raise OptionError("--time-domain follows the stripe generator's straight pass at one feed and engagement; "
+                          f"this configuration's tool path is a {case.tool_path.source} program: use the steady state "
+                          "(without --time-domain) or --nonlinear")
     if time_domain and (why := time_domain_limit(case.spec)):
         raise OptionError(why)
     setup = sim.pass_setup(case, k)
