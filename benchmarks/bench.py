@@ -206,6 +206,67 @@ def bench_restraint() -> None:
                   f"(statics + response alone {1e3 * statistics.median(t_resp):5.1f} ms median)")
 
 
+def bench_toolpath(case) -> None:
+    """G-code tool paths: removal of a whole program from the Z-map, engagement per sampled
+    position, peak memory (goals of issue 17: <= 10 s, <= 0.2 ms, <= 2 GiB)."""
+    import resource
+    import tempfile
+    import tracemalloc
+
+    from clampopt.io.build import box_m
+    from clampopt.toolpath.engagement import engagement_at
+    from clampopt.toolpath.passes import build_gcode_tool_path
+    from clampopt.toolpath.stripes import stripe_program
+
+    spec = case.spec
+    block = box_m(spec.workpiece.block)
+    with tempfile.TemporaryDirectory() as tmp:
+        program = Path(tmp) / "stripes.nc"
+        program.write_text(stripe_program(case))
+        programs = [("stripe program of configs/pocket.yaml", program),
+                    ("offset-contour program of configs/pocket-gcode.yaml",
+                     ROOT / "configs" / "programs" / "pocket-offset.nc")]
+        print("G-code tool paths (Z-map cells 0.5 mm, the default):")
+        for label, path in programs:
+            zero = (0, 0, 0) if path == program else (0, 0, 150)
+
+            def build():
+                return build_gcode_tool_path(path, zero, block, 0.0127, 4, 2500.0, 0.5e-3, "moves",
+                                             block.lower_m - 1, block.upper_m + 1)
+
+            build()  # compiled kernels loaded
+            t0 = time.perf_counter()
+            tp = build()
+            t_build = time.perf_counter() - t0
+            tracemalloc.start()
+            build()
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            removal = median_ms(lambda: [tp.zmap_before(len(tp.rows))], repeat=3) / 1e3
+            n_moves = len(tp.rows)
+            print(f"  {label}: {n_moves} moves, {tp.n_passes} passes")
+            print(f"    read, check, remove every move (load)   {t_build:9.2f} s  (peak traced memory "
+                  f"{peak / 2**20:.0f} MiB)")
+            print(f"    removal of the whole program alone      {removal:9.2f} s")
+            k = tp.n_passes // 2
+            p = tp.passes[k - 1]
+            c = p.cutting[len(p.cutting) // 2]
+            from clampopt.toolpath.source import pass_frame_rows
+
+            frame = pass_frame_rows((1.0, 0.0), True)
+            us = np.linspace(0.05, 0.95, 40)
+            it = iter(np.tile(us, 10))
+            eng = median_ms(lambda: engagement_at(tp.index, c, float(next(it)), frame, block, 0.0127, 1e-4),
+                            repeat=200)
+            t0 = time.perf_counter()
+            samples = tp.pass_samples(k, case.analysis.sample_spacing_m, 2700.0)
+            t_pass = time.perf_counter() - t0
+            print(f"    engagement at one position (pass {k})     {eng:9.3f} ms median")
+            print(f"    pass {k} sampled: {samples.n_positions} positions, mass properties and engagement "
+                  f"{t_pass:6.2f} s")
+    print(f"  process peak resident memory               {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**10:9.0f} MiB")
+
+
 def bench_study() -> None:
     """The whole study with make -j2, into a scratch results folder."""
     import shutil
@@ -230,12 +291,16 @@ def main() -> None:
     if "--restraint" in sys.argv:
         bench_restraint()
         return
+    if "--toolpath" in sys.argv:
+        bench_toolpath(case)
+        return
     bench_static(case)
     bench_modal(case)
     bench_simulate(case)
     bench_stability_and_optimize(case)
     bench_restraint()
     bench_chatter_and_nonlinear(case)
+    bench_toolpath(case)
     print("(the 480-pass study: `make bench-study`, about 20 minutes)")
 
 

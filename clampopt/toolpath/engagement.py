@@ -26,7 +26,7 @@ RIM_SAMPLES = 361
 #: material thinner than this above the tip is not cut (m)
 MIN_DEPTH_M = 1e-6
 MAX_ARCS = 16
-BUCKET_M = 0.010
+BUCKET_M = 0.005
 NO_SEGMENT = np.full(12, -1.0)
 
 
