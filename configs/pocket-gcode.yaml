@@ -69,7 +69,7 @@ cutting_coefficients:                # (*) Al 7075-T6, carbide, dry: published m
   radial_edge_n_per_mm: 26.6
   axial_edge_n_per_mm: 0.7
 
-gcode:                               # the tool path: an NC program (docs/model.md Section 11)
+gcode:                               # the tool path: an NC program (docs/model.md Section 9.5)
   program: programs/pocket-offset.nc # relative to this file
   program_zero_mm: [0, 0, 150]       # G54: the top face's centre
   safe_box_mm:                       # every move of the tool tip stays inside (workpiece frame)

@@ -1,4 +1,4 @@
-"""G-code tool paths (docs/model.md Section 11): the reader and its refusals, the in-process
+"""G-code tool paths (docs/model.md Section 9.5): the reader and its refusals, the in-process
 workpiece against closed-form swept volumes, the engagement against closed-form immersions,
 passes from a program, and the exported stripe program against the stripe generator."""
 

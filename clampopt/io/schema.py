@@ -236,7 +236,7 @@ class ToolPathSpec(Strict):
 
 class GcodeSpec(Strict):
     program: str = Field(description="the NC program file, relative to the configuration's folder "
-                         "(docs/model.md Section 11 lists the G-code read)")
+                         "(docs/model.md Section 9.5 lists the G-code read)")
     program_zero_mm: Vec3 = Field(description="the program's origin (its work offset, e.g. G54) in workpiece "
                                   "coordinates")
     safe_box_mm: BoxSpec = Field(description="machine-safe box in workpiece coordinates: every move of the tool "

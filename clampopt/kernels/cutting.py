@@ -3,7 +3,7 @@
 Tooth ``j`` at angle ``phi_j = phi_1 + 2 pi j / N - lag_s`` (axial slice ``s`` of thickness
 ``dz_s`` with helix lag ``lag_s``), engaged when ``phi_st,i <= phi_j mod 2 pi <= phi_ex,i`` for
 an arc ``i`` of the immersion (one arc for a stripe, several where the in-process workpiece
-leaves material on both sides or in pieces: docs/model.md Section 11), cuts
+leaves material on both sides or in pieces: docs/model.md Section 9.5), cuts
 ``h_j = c sin(phi_j) + (rho_j - rho_(j-1)) + r_x sin(phi_j) + r_y cos(phi_j)`` (feed per
 tooth ``c``, runout step, regenerative offset ``r``), zero when negative;
 ``F_t = (K_tc h + K_te) dz``, ``F_r = (K_rc h + K_re) dz``, ``F_a = (K_ac h + K_ae) dz``;

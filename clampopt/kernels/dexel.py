@@ -1,6 +1,6 @@
 """The in-process workpiece of a G-code program: a Z-map (one dexel per column) cut by the
 swept volume of a flat end mill, and the material it leaves around the cutter
-(docs/model.md Section 11).
+(docs/model.md Section 9.5).
 
 A segment is a row of :data:`SEGMENT_FIELDS` (SI, workpiece frame): a straight move from
 ``p0`` to ``p1`` (kind 0) or an XY arc (kind 1) about ``(cx, cy)`` of radius ``ra`` from the

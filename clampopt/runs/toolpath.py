@@ -1,5 +1,5 @@
 """``toolpath``: the tool path a case is evaluated on, its passes and the in-process workpiece
-(docs/model.md Sections 9 and 11); the stripe generator written as G-code.
+(docs/model.md Sections 9.5 and 9.6); the stripe generator written as G-code.
 
 Computes no forces on the fixture: the pass start and end points of every pass, the removed
 volume before each, and at the chosen pass the sampled positions with the cutter's

@@ -1,4 +1,4 @@
-"""Tool-path sources (docs/model.md Sections 9 and 11).
+"""Tool-path sources (docs/model.md Sections 9.5 and 9.6).
 
 A pass reaches the model as :class:`clampopt.toolpath.source.PassSamples`: the sampled tool
 positions with, at each, the mass properties of the in-process workpiece, the pass frame

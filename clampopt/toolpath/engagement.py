@@ -1,4 +1,4 @@
-"""Engagement of the cutter from the in-process workpiece (docs/model.md Section 11).
+"""Engagement of the cutter from the in-process workpiece (docs/model.md Section 9.5).
 
 At a tool position the material the cutter meets is the block minus the swept volume of
 every move before it, the current one up to the position: this is queried exactly (the

@@ -1,5 +1,5 @@
 """G-code reader: the ISO 6983 / common-controller subset that milling CAM output uses
-(docs/model.md Section 11).
+(docs/model.md Section 9.5).
 
 Read: ``G0 G1 G2 G3`` (arcs in the XY plane, ``G17``; centre by ``I J`` or by ``R``; a full
 circle by ``I J`` with the end at the start; helical arcs with ``Z``), ``G20``/``G21``

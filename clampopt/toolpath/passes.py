@@ -1,5 +1,5 @@
 """A G-code program as a tool-path source: its moves on the in-process workpiece, split into
-passes and sampled for the model (docs/model.md Section 11).
+passes and sampled for the model (docs/model.md Section 9.5).
 
 A **pass** is a feed move (G1/G2/G3) that removes material, consecutive collinear straight
 moves merged; a plunge (a feed move without XY motion) joins the pass it enters. With

@@ -1,4 +1,4 @@
-"""What a tool-path source hands the model for one pass (docs/model.md Sections 5, 9, 11)."""
+"""What a tool-path source hands the model for one pass (docs/model.md Sections 5 and 9.5)."""
 
 from __future__ import annotations
 

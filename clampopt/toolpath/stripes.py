@@ -1,5 +1,5 @@
 """The built-in stripe generator as a tool-path source, and written out as G-code
-(docs/model.md Sections 9 and 11).
+(docs/model.md Sections 9.5 and 9.6).
 
 The generator's pass ``k`` is its stripe: positions along the feed axis at the cut front, the
 pass frame of :func:`clampopt.model.cutting.pass_frame`, the engagement of the configured

@@ -1,5 +1,5 @@
 """The in-process workpiece of a G-code program: a Z-map of the block (docs/model.md
-Section 11).
+Section 9.5).
 
 A flat end mill on a 3-axis machine leaves no undercut, so the material is one interval per
 column, from the block's base up to a height: a Z-map (one dexel per column, the form the
