@@ -190,7 +190,7 @@ def test_small_vibration_with_friction_matches_the_linear_oscillation(pocket, fi
 
 def test_step_halving_and_the_examples_verdicts(pocket, first):
     """Halving the step changes the minimum normal force and the drift by under 2 %. At the
-    paper's forces the block ratchets (docs/model.md Section 9.5); at HELD it stops drifting but L2
+    paper's forces the block ratchets (docs/model.md Section 11); at HELD it stops drifting but L2
     still separates at every tooth."""
     paper = simulate_nonlinear(pocket, first, 0, PAPER, check_convergence=True)
     conv = paper.convergence
@@ -242,7 +242,7 @@ def test_cli_nonlinear_and_verify(tmp_path, capsys):
         assert g["min_normal_force_n"].shape == (n_pos, 8)
         assert g["slip_per_rev_m"].shape == (n_pos, 8)
         assert g["drift_per_rev_m"].shape == (n_pos, 3)
-        assert not g["stable"][()]  # the paper's forces separate L2 (docs/model.md Section 9.5)
+        assert not g["stable"][()]  # the paper's forces separate L2 (docs/model.md Section 11)
     assert (tmp_path / "nonlinear.png").exists()
     out2 = tmp_path / "opt.h5"
     code = main(["optimize", str(cfg), "--criterion", "liftoff-restraint", "--method", "pso", "--particles", "6",

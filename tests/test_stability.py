@@ -168,7 +168,7 @@ def test_example_at_1000_n_is_unstable_and_names_contact(evaluator):
     """The limiting check is the one with the largest utilisation: at 1 kN per clamp the
     lift-off ratio of L2 (about 10.5: its dynamic separation is ten times its static
     approach) exceeds the restraint utilisation 1/lambda (about 4.9), so L2 lift-off
-    limits; L2 is also the contact the paper's forces separate (docs/model.md Section 9.5)."""
+    limits; L2 is also the contact the paper's forces separate (docs/model.md Section 11)."""
     m = evaluator([1000, 1000])
     assert not m.stable
     i = int(np.argmax(m.liftoff_ratio))
