@@ -371,3 +371,20 @@ def test_every_command_runs_on_a_program(tmp_path, capsys):
     assert main(["simulate", str(cfg), "--model", "flexible"]) == 2
     err = capsys.readouterr().err
     assert "--time-domain follows the stripe generator" in err and "rigid workpiece" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_statics_between_knots_match_exact_solves_along_a_level():
+    """A level of the offset-contour example loses 0.7 % of the block's mass along its pass: the
+    statics solved at the knots (every 0.05 % of mass) and interpolated in between stay within
+    1e-5 of exact solves at every position (measured 1.5e-6)."""
+    from clampopt.model.response import pass_setup, static_along_pass
+
+    case = load_config(POCKET.with_name("pocket-gcode.yaml"))
+    setup = pass_setup(case, 2)
+    assert 2 < len(setup.static_knots) < setup.n_positions
+    fast = static_along_pass(setup, [7000, 19000])
+    exact = static_along_pass(setup, [7000, 19000], exact=True)
+    scale = np.abs(exact.normal_force_n).max()
+    assert np.abs(fast.normal_force_n - exact.normal_force_n).max() < 1e-5 * scale
+    assert np.abs(fast.tangential_force_n - exact.tangential_force_n).max() < 1e-5 * scale
