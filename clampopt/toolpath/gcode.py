@@ -97,6 +97,11 @@ class Move:
         return float(np.linalg.norm(self.end_mm - self.start_mm))
 
     @property
+    def word(self) -> str:
+        """The motion word of the block: G0, G1, G2 (clockwise) or G3."""
+        return {"rapid": "G0", "line": "G1"}.get(self.kind, "G2" if self.sweep_rad < 0 else "G3")
+
+    @property
     def start_angle_rad(self) -> float:
         d = self.start_mm[:2] - self.center_mm
         return math.atan2(d[1], d[0])

@@ -151,8 +151,7 @@ class GcodeToolPath:
         return self.passes[pass_index - 1].first_move if pass_index <= self.n_passes else len(self.rows)
 
     # ----------------------------------------------------------------- sampling
-    def pass_samples(self, pass_index: int, spacing_m: float, density_kg_per_m3: float,
-                     spindle_cw: bool | None = None) -> PassSamples:
+    def pass_samples(self, pass_index: int, spacing_m: float, density_kg_per_m3: float) -> PassSamples:
         """The sampled positions of pass ``k`` (module docstring)."""
         p = self.passes[pass_index - 1]
         segs = [self.index.segments[c] for c in p.cutting]
@@ -182,7 +181,7 @@ class GcodeToolPath:
                 done_seg, done_u = done_seg + 1, 0.0
             tip, tangent = point_and_tangent(segs[k], u)
             move = self.program.moves[self.cutting_moves[p.cutting[k]]]
-            cw = move.spindle == "cw" if spindle_cw is None else spindle_cw
+            cw = move.spindle == "cw"
             feed_tooth = move.feed_mm_per_min * MM / 60.0 / (self.flutes * self.spindle_speed_rpm / 60.0)
             if np.linalg.norm(tangent) == 0.0:
                 frame = pass_frame_rows(_any_direction(segs, k), cw)
@@ -253,7 +252,7 @@ def _check_safe_box(rows, moves, safe_lower_m, safe_upper_m):
             axis = int(np.argmax(np.maximum(safe_lower_m - lo, hi - safe_upper_m)))
             name = "XYZ"[axis]
             where = lo[axis] if lo[axis] < safe_lower_m[axis] else hi[axis]
-            raise GcodeError(mv.line, f"G{ {'rapid': 0, 'line': 1}.get(mv.kind, 2 if mv.sweep_rad < 0 else 3)}",
+            raise GcodeError(mv.line, mv.word,
                              f"the move reaches {name} = {where * 1e3:.3f} mm (workpiece frame), outside the "
                              f"machine-safe box {name} {safe_lower_m[axis] * 1e3:g}..{safe_upper_m[axis] * 1e3:g} mm "
                              "(gcode.safe_box_mm)")
@@ -285,8 +284,7 @@ def build_gcode_tool_path(path: Path, zero_mm, block: Box, tool_radius_m: float,
                 raise GcodeError(mv.line, "G0", f"a rapid move cuts {moments[k, 0] * 1e9:.3f} mm^3 of material "
                                  "(collision): rapids must stay clear of the workpiece")
             if mv.spindle == "off":
-                raise GcodeError(mv.line, f"G{1 if mv.kind == 'line' else 2}",
-                                 "a feed move cuts material with the spindle off (M3 or M4 before it)")
+                raise GcodeError(mv.line, mv.word, "a feed move cuts material with the spindle off (M3 or M4 before it)")
             if abs(mv.spindle_rpm - spindle_speed_rpm) > 1e-6 * spindle_speed_rpm:
                 raise GcodeError(mv.line, f"S{mv.spindle_rpm:g}",
                                  f"the program cuts at S{mv.spindle_rpm:g} rpm but cutting.spindle_speed_rpm is "

@@ -64,14 +64,20 @@ class PassSamples:
 
 
 def static_knots(masses, rel_change: float = 5e-4) -> np.ndarray:
-    """Start, end and every position where the mass has changed by more than ``rel_change``
-    since the last knot: between knots the statics is interpolated (docs/model.md Section 9)."""
+    """Positions where the statics is solved exactly along a pass (linear in the position in
+    between; docs/model.md Section 9.5): the start, the end, and where the mass leaves the
+    band ``rel_change`` about the last knot's, the last position inside the band and, if it
+    is still outside the band of that one, the position itself."""
     knots = [0]
-    for i, m in enumerate(masses[1:], start=1):
-        if abs(m.mass_kg - masses[knots[-1]].mass_kg) > rel_change * masses[knots[-1]].mass_kg:
-            knots.append(i if i - 1 == knots[-1] else i - 1)
-            if knots[-1] != i and abs(m.mass_kg - masses[knots[-1]].mass_kg) > rel_change * m.mass_kg:
-                knots.append(i)
+    for i in range(1, len(masses)):
+        m = masses[i].mass_kg
+        ref = masses[knots[-1]].mass_kg
+        if abs(m - ref) <= rel_change * ref:
+            continue
+        if i - 1 > knots[-1]:
+            knots.append(i - 1)
+        if abs(m - masses[knots[-1]].mass_kg) > rel_change * m:
+            knots.append(i)
     if knots[-1] != len(masses) - 1:
         knots.append(len(masses) - 1)
-    return np.array(sorted(set(knots)), int)
+    return np.array(knots, int)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clampopt.toolpath.source import Engagement, PassSamples, static_knots
+from clampopt.toolpath.source import Engagement, PassSamples
 
 #: clearance of the rapid approach above the block's top face (mm)
 CLEARANCE_MM = 5.0
@@ -73,5 +73,3 @@ def stripe_program(case, feed_mm_per_min: float | None = None, plunge_feed_mm_pe
     out += ["M5", "M30", "%"]
     return "\n".join(out) + "\n"
 
-
-__all__ = ["stripe_pass_samples", "stripe_program", "static_knots"]
