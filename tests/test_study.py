@@ -171,7 +171,8 @@ def test_schema_and_field_reference_are_current(tmp_path, capsys):
     assert main(["schema", "-o", str(out)]) == 0
     schema = json.loads(out.read_text())
     assert schema["additionalProperties"] is False
-    assert set(schema["required"]) >= {"workpiece", "fixture", "tool", "cutting", "tool_path"}
+    assert set(schema["required"]) >= {"workpiece", "fixture", "tool", "cutting"}
+    assert {"tool_path", "gcode"} <= set(schema["properties"])  # exactly one of them (the loader checks)
     assert "milling" in schema["$defs"]["CuttingSpec"]["properties"]
     text = (ROOT / "docs" / "configuration.md").read_text()
     assert text == field_reference(), ("docs/configuration.md is out of date: "

@@ -111,7 +111,7 @@ class ToolPath:
     source = "stripes"  # the tool-path source (a G-code program: clampopt.toolpath.passes)
 
     def description(self) -> str:
-        return f"stripe generator ({self.n_levels} levels x {self.n_stripes} stripes, level-major)"
+        return f"{self.n_levels} levels x {self.n_stripes} stripes, level-major"
 
     @property
     def feed_axis(self) -> tuple[int, float]:
