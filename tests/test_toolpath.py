@@ -369,6 +369,7 @@ def test_every_command_runs_on_a_program(tmp_path, capsys):
         assert code in (0, 3, 4), argv  # 4: the full slot of pass 1 chatters at 5 mm (a result)
     assert main(["simulate", str(cfg), "--time-domain"]) == 2
     assert main(["simulate", str(cfg), "--model", "flexible"]) == 2
+    assert main(["modal", str(cfg), "--workpiece-stiffness", "fe"]) == 2
     err = capsys.readouterr().err
     assert "--time-domain follows the stripe generator" in err and "rigid workpiece" in err and "Traceback" not in err
 
@@ -388,3 +389,14 @@ def test_statics_between_knots_match_exact_solves_along_a_level():
     scale = np.abs(exact.normal_force_n).max()
     assert np.abs(fast.normal_force_n - exact.normal_force_n).max() < 1e-5 * scale
     assert np.abs(fast.tangential_force_n - exact.tangential_force_n).max() < 1e-5 * scale
+
+
+def test_the_program_text_is_part_of_the_input_digest(tmp_path):
+    """`--skip-existing` must recompute after an edit of the program, not only of the config."""
+    from clampopt.io.results import input_digest
+
+    cfg = gcode_config(tmp_path, SMALL)
+    before = input_digest(load_config(cfg), {})
+    (tmp_path / "prog.nc").write_text(SMALL.replace("F6000", "F3000"))
+    after = input_digest(load_config(cfg), {})
+    assert before["input_config_sha256"] != after["input_config_sha256"]

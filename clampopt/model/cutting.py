@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clampopt.kernels.cutting import ToolParams, tool_force_reference
-from clampopt.model.case import Case, Cutting
+from clampopt.model.case import Cutting
 
 
 @dataclass(frozen=True)
@@ -139,13 +139,6 @@ def revolution_times(cut: Cutting, steps_per_tooth: int) -> np.ndarray:
     """Sample times over one spindle revolution, ``steps_per_tooth`` per tooth period."""
     n = steps_per_tooth * cut.flutes
     return np.arange(n) * (cut.tooth_period_s / steps_per_tooth)
-
-
-def workpiece_cutting_force(case: Case, time_s, axial_depth_m: float | None = None, regen_m=None) -> np.ndarray:
-    """Force on the WORKPIECE in the workpiece frame, (n_t, 3), of the stripe generator's pass."""
-    frame = pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
-                       case.cutting.down_milling)
-    return -frame.to_workpiece(cutting_force_pass_frame(case.cutting, time_s, axial_depth_m, regen_m))
 
 
 def position_cutting_force(cut: Cutting, time_s, frame_rows, engagement) -> np.ndarray:
