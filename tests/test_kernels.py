@@ -485,7 +485,7 @@ def test_engagement_matches_brute_force_reference():
     segs = random_segments(rng, 25)
     radius = 0.006
     index = SegmentIndex.build(segs, block, radius, bucket_m=0.007)
-    box = np.array([-0.05, -0.05, 0.05, 0.05])
+    box = np.array([-0.05, -0.05, 0.05, 0.05, 0.0])
     checked = 0
     for k in range(5, 25):
         u = float(rng.uniform(0.1, 0.9))

@@ -400,3 +400,14 @@ def test_the_program_text_is_part_of_the_input_digest(tmp_path):
     (tmp_path / "prog.nc").write_text(SMALL.replace("F6000", "F3000"))
     after = input_digest(load_config(cfg), {})
     assert before["input_config_sha256"] != after["input_config_sha256"]
+
+
+def test_a_cut_through_the_base_engages_the_material_above_it_only():
+    """A tip 5 mm below the block's base (z = -150 mm) cutting through the block: the flutes
+    meet the column from the base up, 300 mm, not the 305 mm from the tip to the top."""
+    tp = build_gcode_tool_path(Path("<test>"), (0, 0, 0), BLOCK, R_MM * 1e-3, 4, 2500.0, 0.5e-3, "moves",
+                               np.full(3, -0.5), np.full(3, 0.5),
+                               text=HEADER + "G0 X-200 Y0\nG0 Z-155\nG1 X200 F600\nM30\n")
+    s = engagement_along(tp)
+    inside = [e for e, p in zip(s.engagement, s.tool_point_m) if abs(p[0]) < 0.15 - R_MM * 1e-3]
+    assert inside and all(e.axial_depth_m == pytest.approx(0.3, abs=1e-12) for e in inside)

@@ -217,15 +217,17 @@ def material_top(segs, limit, extra, bucket_start, bucket_items, index, qx, qy, 
 
 @njit(cache=True)
 def _material_at(angle, cx, cy, z_tip, xp, yp, segs, limit, extra, bs, bi, index, radius, z_top, block):
-    """Depth of material (m, >= 0) above the tip at tooth angle ``angle`` on the cutter's rim:
-    the point ``c + R (sin(angle) x_p + cos(angle) y_p)``; 0 outside the block."""
+    """Depth of material (m, >= 0) along the flutes at tooth angle ``angle`` on the cutter's
+    rim: the point ``c + R (sin(angle) x_p + cos(angle) y_p)``, its column of material
+    ``[z_base, h]`` above the tip (a tip below the block's base cuts from the base up); 0
+    outside the block."""
     s, c = math.sin(angle), math.cos(angle)
     qx = cx + radius * (s * xp[0] + c * yp[0])
     qy = cy + radius * (s * xp[1] + c * yp[1])
     if qx < block[0] or qx > block[2] or qy < block[1] or qy > block[3]:
         return 0.0
     h = material_top(segs, limit, extra, bs, bi, index, qx, qy, radius, z_top)
-    return max(h - z_tip, 0.0)
+    return max(h - max(z_tip, block[4]), 0.0)
 
 
 @njit(cache=True)
@@ -251,7 +253,7 @@ def engagement(tip, xp, yp, segs, limit, extra, bs, bi, index, radius, z_top, bl
     as arcs written into ``arcs`` (n_max, 2) with their ends refined by bisection to 1e-10
     rad. A run of one sample at ``phi = 0`` or ``pi`` is a wall the cutter only touches
     (a finished wall at exactly one radius from the path) and is not an arc. ``block`` =
-    (x_lo, y_lo, x_hi, y_hi). Returns (number of arcs, axial depth: the deepest material
+    (x_lo, y_lo, x_hi, y_hi, z_lo). Returns (number of arcs, axial depth: the deepest material
     over the arcs' samples inside ``(0, pi)``: at the ends of the half turn the rim is tangent
     to the path's offset, where a finished wall above the level stands)."""
     n_arcs = 0
@@ -308,7 +310,7 @@ def engagement_reference(tip, xp, yp, segs, limit, extra, radius, z_top, block, 
     for seg in rows:
         h = np.minimum(h, cover_height_reference(seg, qx, qy, r))
     inside = (qx >= block[0]) & (qx <= block[2]) & (qy >= block[1]) & (qy <= block[3])
-    d = np.where(inside, np.maximum(h - tip[2], 0.0), 0.0)
+    d = np.where(inside, np.maximum(h - max(tip[2], block[4]), 0.0), 0.0)
     engaged = d > min_depth
     arcs = []
     depth = 0.0

@@ -104,7 +104,7 @@ def engagement_at(index: SegmentIndex, position: int, u: float, frame: np.ndarra
     tip, _ = point_and_tangent(seg, u)
     extra = sub_segment(seg, 0.0, u) if u > 0 else NO_SEGMENT
     arcs = np.zeros((MAX_ARCS, 2))
-    box = np.array([block.lower_m[0], block.lower_m[1], block.upper_m[0], block.upper_m[1]])
+    box = np.array([block.lower_m[0], block.lower_m[1], block.upper_m[0], block.upper_m[1], block.lower_m[2]])
     n, depth = engagement_kernel(tip, np.ascontiguousarray(frame[0, :2]), np.ascontiguousarray(frame[1, :2]),
                                  index.segments, int(position), extra, index.bucket_start, index.bucket_items,
                                  index.index, float(tool_radius_m), float(block.upper_m[2]), box, RIM_SAMPLES,
