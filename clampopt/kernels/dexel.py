@@ -211,6 +211,8 @@ def material_top(segs, limit, extra, bucket_start, bucket_items, index, qx, qy, 
         s = bucket_items[k]
         if s >= limit:
             break
+        if min(segs[s, 3], segs[s, 6]) >= h:
+            continue  # no tip of this segment is below the height found: it cannot lower it
         h = min(h, cover_height(segs[s], qx, qy, r))
     return h
 
