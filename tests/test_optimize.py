@@ -140,12 +140,14 @@ def test_schedule_independent_of_make_jobs(tmp_path):
                         "VENV_DEP=", f"BIN={bin_dir}", f"RESULTS={results_dir}"], check=True, env=env,
                        capture_output=True)
         assert sorted(p.name for p in (results_dir / stem).iterdir()) == [
-            "pass-001", "pass-002", "pass-003", "pass-004", "schedule.h5", "schedule.png"]
+            "pass-001", "pass-002", "pass-003", "pass-004", "schedule.csv", "schedule.h5", "schedule.png"]
         with h5py.File(results_dir / stem / "schedule.h5") as f:
-            schedules.append({k: f["schedule"][k][()] for k in f["schedule"]})
+            data = {}
+            f["schedule"].visititems(lambda k, v: data.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
+            schedules.append(data)
     assert not (ROOT / "results" / "sched_j1").exists() and not (ROOT / "results" / "sched_j2").exists()
     a, b = schedules
-    assert a.keys() == b.keys()
+    assert a.keys() == b.keys() and "steps/clamp_forces_n" in a
     for key in a:
-        assert np.array_equal(a[key], b[key]), key
+        assert np.array_equal(a[key], b[key], equal_nan=np.asarray(a[key]).dtype.kind == "f"), key
     assert a["clamp_forces_n"].shape == (4, 2)

@@ -287,7 +287,8 @@ def test_snakemake_and_make_give_the_same_schedule(tmp_path):
             schedules.append(data)
     assert schedules[0].keys() == schedules[1].keys()
     for key in schedules[0]:
-        assert np.array_equal(schedules[0][key], schedules[1][key]), key
+        a, b = schedules[0][key], schedules[1][key]
+        assert np.array_equal(a, b, equal_nan=np.asarray(a).dtype.kind == "f"), key
     again = subprocess.run(cmd, check=True, capture_output=True, text=True)
     assert "Nothing to be done" in again.stdout + again.stderr
 

@@ -437,7 +437,7 @@ def _write_segments(g, segments, safety_factor, case, description) -> None:
     put(g, "failing_passes", ",".join(" ".join(map(str, seg.failing_passes)) for seg in segments), "",
         "per step (comma-separated): passes that still fail (not verified)")
     put(g, "safety_factor", float(safety_factor), "1", "on the maximum of the answers")
-    if fx.clamp_piston_area_m2 is not None:
+    if fx.clamp_piston_area_m2 is not None and np.any(np.isfinite(fx.clamp_piston_area_m2)):
         put(g, "clamp_pressure_bar", np.array([fx.supply_pressure_bar(f) for f in forces]), "bar",
             "hydraulic supply pressure (nan: no piston area)")
 
