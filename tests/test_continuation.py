@@ -216,3 +216,19 @@ def test_holds_is_the_stability_verdict(fast_case, criterion, forces, expected):
 
     assert holds(fast_case, 1, forces, criterion) is expected
     assert run_stability(fast_case, 1, forces, criterion).stable is expected
+
+
+def test_a_segment_on_two_branches_tries_each_branch_maximum_before_raising():
+    """Answers on two branches (C1-dominant and C2-dominant): the componentwise maximum
+    (both high) fails, as it does in the example between passes 113 and 224; the C2
+    branch's own maximum holds at every pass and is taken, with no raise."""
+    forces = np.array([[2000, 9000.0], [2100, 8800], [9000, 1500], [2050, 8900]])
+    seg = steps.segments_of(np.arange(1, 5), forces, np.ones(4), 1)[0]
+    assert np.array_equal(seg.clamp_forces_n, [9000, 9000])
+    assert [list(c) for c in seg.candidates] == [[9000, 1500], [2100, 9000]]  # by increasing norm
+
+    def holds(tasks):  # both clamps high fails everywhere; the C1 branch fails at the C2 passes
+        return [not (f[0] > 5000 and f[1] > 5000) and not (f[0] > 5000 and k != 3) for k, f in tasks]
+
+    out = steps.verify([seg], holds, np.array([64000.0, 64000.0]))[0]
+    assert out.verified and out.raises == 0 and np.array_equal(out.clamp_forces_n, [2100, 9000])

@@ -11,9 +11,11 @@ with at most K force settings, and the constant forces that hold for every pass.
 * **Verification.** The criteria are not monotone in the forces (more force on one clamp
   can unload a locator), so the maximum of answers that each hold is not assumed to hold:
   every segment's forces are checked under the criterion in force at every pass the
-  segment covers (:func:`verify`); where a pass fails, the segment's forces are raised by
-  ``RAISE_FACTOR`` and all its passes checked again, up to the per-clamp upper bounds.
-  A segment that still fails is reported as not verified, with its failing passes.
+  segment covers (:func:`verify`); where a pass fails, the next setting of
+  :func:`setting_candidates` is tried (a branch's own maximum, when the segment's answers lie
+  on two branches), and when none is left the forces are raised by ``RAISE_FACTOR`` and all
+  its passes checked again, up to the per-clamp upper bounds. A segment that still fails is
+  reported as not verified, with its failing passes.
 * **Constant forces**: the same with one segment over every pass.
 """
 
@@ -26,8 +28,8 @@ import numpy as np
 
 RAISE_FACTOR = 1.05
 """Raise of a segment's forces after a failing pass (then every pass of it is checked again)."""
-MAX_RAISES = 40
-"""Raises at most (1.05^40 = 7.0); the per-clamp upper bounds stop it earlier."""
+MAX_RAISES = 20
+"""Raises at most (1.05^20 = 2.65); the per-clamp upper bounds may stop it earlier."""
 
 
 @dataclass
@@ -40,6 +42,7 @@ class Segment:
     max_of_answers_n: np.ndarray  # componentwise maximum of the passes' answers
     verified: bool = False
     raises: int = 0  # times the forces were raised by RAISE_FACTOR
+    candidates: list = field(default_factory=list, repr=False)  # further settings to try before raising
     failing_passes: list[int] = field(default_factory=list)  # after the last raise (not verified)
     checked_at_forces: set = field(default_factory=set, repr=False)  # passes that hold at the current forces
 
@@ -100,12 +103,26 @@ def segments_of(pass_index, forces_n, level, max_steps: int, safety_factor: floa
     out: list[Segment] = []
     for i0, i1 in plan_segments(f, level, max_steps):
         top = f[i0:i1].max(axis=0)
-        seg = Segment(int(p[i0]), int(p[i1 - 1]), np.ceil(np.round(safety_factor * top, 6)), top)
-        if out and np.array_equal(out[-1].clamp_forces_n, seg.clamp_forces_n):  # the same setting: one step
-            out[-1] = Segment(out[-1].first_pass, seg.last_pass, seg.clamp_forces_n,
-                              np.maximum(out[-1].max_of_answers_n, top))
-        else:
-            out.append(seg)
+        if out and np.array_equal(out[-1].max_of_answers_n, top):  # the same setting: one step
+            i0 = int(np.flatnonzero(p == out[-1].first_pass)[0])
+            out.pop()
+        cands = [np.ceil(np.round(safety_factor * c, 6)) for c in setting_candidates(f[i0:i1])]
+        out.append(Segment(int(p[i0]), int(p[i1 - 1]), cands[0], top, candidates=cands[1:]))
+    return out
+
+
+def setting_candidates(answers_n: np.ndarray) -> list[np.ndarray]:
+    """Settings to try for a segment, in this order: the componentwise maximum of its
+    answers, then, when the answers lie on several branches (the clamp that carries the
+    most differs), the maximum over each branch's answers by increasing norm. Mixing the
+    branches' maxima (both clamps high) can fail where either branch's own maximum holds:
+    the criteria are not monotone in the forces."""
+    a = np.asarray(answers_n, float)
+    out = [a.max(axis=0)]
+    branch = np.argmax(a, axis=1)
+    if len(set(branch.tolist())) > 1:
+        per = [a[branch == b].max(axis=0) for b in sorted(set(branch.tolist()))]
+        out += sorted(per, key=lambda v: float(np.linalg.norm(v)))
     return out
 
 
@@ -123,7 +140,7 @@ def verify(segments: Iterable[Segment], holds: Holds, upper_n: np.ndarray,
     segs = list(segments)
     upper = np.asarray(upper_n, float)
     todo = {s: list(seg.passes) for s, seg in enumerate(segs)}  # passes to check this round
-    for _round in range(2 * MAX_RAISES + 2):
+    for _round in range(2 * MAX_RAISES + 8):
         if not todo:
             break
         order = sorted(todo)
@@ -143,6 +160,14 @@ def verify(segments: Iterable[Segment], holds: Holds, upper_n: np.ndarray,
                     seg.verified, seg.failing_passes = True, []
                 continue
             seg.failing_passes = failing
+            if seg.candidates:  # another setting (a branch's maximum) before raising
+                seg.clamp_forces_n = seg.candidates.pop(0)
+                seg.checked_at_forces = set()
+                if progress:
+                    progress(f"passes {seg.first_pass}-{seg.last_pass}: fails at pass {failing[0]}; trying "
+                             f"[{', '.join(f'{v:.0f}' for v in seg.clamp_forces_n)}] N (one branch's maximum)")
+                nxt[s] = list(seg.passes)
+                continue
             raised = np.minimum(np.ceil(seg.clamp_forces_n * RAISE_FACTOR), upper)
             if np.all(raised <= seg.clamp_forces_n) or seg.raises >= MAX_RAISES:
                 continue  # at the upper bounds: cannot raise further (not verified)
