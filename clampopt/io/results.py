@@ -437,7 +437,7 @@ def _write_segments(g, segments, safety_factor, case, description) -> None:
     put(g, "failing_passes", ",".join(" ".join(map(str, seg.failing_passes)) for seg in segments), "",
         "per step (comma-separated): passes that still fail (not verified)")
     put(g, "safety_factor", float(safety_factor), "1", "on the maximum of the answers")
-    if fx.clamp_piston_area_m2 is not None and np.any(np.isfinite(fx.clamp_piston_area_m2)):
+    if fx.has_piston_area:
         put(g, "clamp_pressure_bar", np.array([fx.supply_pressure_bar(f) for f in forces]), "bar",
             "hydraulic supply pressure (nan: no piston area)")
 
@@ -462,7 +462,7 @@ def write_schedule_csv(path, run) -> Path:
     forces per clamp (N), and the supply pressures (bar) where a piston area is configured."""
     fx = run.case.fixture
     names = list(fx.clamp_names)
-    pressure = fx.clamp_piston_area_m2 is not None and bool(np.any(np.isfinite(fx.clamp_piston_area_m2)))
+    pressure = fx.has_piston_area
     head = (["pass", "level"] + [f"{n}_answer_n" for n in names] + [f"{n}_step_n" for n in names]
             + [f"{n}_constant_n" for n in names] + ["step", "step_verified"])
     if pressure:

@@ -131,6 +131,11 @@ class Fixture:
         return [f"{n} at its max_force_n {u:g} N" for n, u, x in zip(self.clamp_names, self.clamp_max_force_n, f)
                 if np.isfinite(u) and x >= u * (1 - tol)]
 
+    @property
+    def has_piston_area(self) -> bool:
+        """Some clamp has a hydraulic piston area (results then give supply pressures)."""
+        return self.clamp_piston_area_m2 is not None and bool(np.any(np.isfinite(self.clamp_piston_area_m2)))
+
     def supply_pressure_bar(self, clamp_forces_n) -> np.ndarray:
         """Hydraulic supply pressure ``F / A`` per clamp (bar; nan without a piston area)."""
         if self.clamp_piston_area_m2 is None:

@@ -143,7 +143,7 @@ class OptimizeRun:
         lo, hi = fx.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)
         results.put(g, "clamp_lower_bound_n", lo, "N", "per-clamp lower bound (min_force_n or lower_bound_n)")
         results.put(g, "clamp_upper_bound_n", hi, "N", "per-clamp upper bound (max_force_n or the ceiling)")
-        if fx.clamp_piston_area_m2 is not None and np.any(np.isfinite(fx.clamp_piston_area_m2)):
+        if fx.has_piston_area:
             results.put(g, "clamp_pressure_bar", fx.supply_pressure_bar(self.result.clamp_forces_n), "bar",
                         "hydraulic supply pressure F / piston_area_mm2 per clamp (nan: no piston area)")
         results.put(g, "yield_utilization", self.result.margins.yield_utilization, "1",
