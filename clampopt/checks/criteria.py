@@ -8,6 +8,12 @@ stable before unstable; among stable ones the smaller norm; among unstable ones,
 statically feasible before infeasible, no static lift-off before lift-off, no chatter before
 chatter, fewer unbounded utilisations, the smaller total violation, the smaller norm.
 
+Chatter (docs/model.md Section 7, check 5, :mod:`clampopt.checks.chatter_check`) decides under
+every criterion (``analysis.chatter: decide``, the default): a candidate whose monodromy
+spectral radius reaches 1 at a sampled position that cuts is unstable, limiting check
+'chatter', and a candidate is stable only when chatter was evaluated and found absent. With
+``analysis.chatter: report`` it is computed and shown but decides nothing.
+
 Utilisations (1 = on the limit): lift-off ``max_t d_z / delta_z`` (eq. (23a)), local slip
 ``max_t |Q(t)| / (mu P(t))`` (eq. (23b)), restraint ``1 / lambda`` (``lambda`` the largest
 factor on the machining load the fixture can still balance). The violation is the sum of
@@ -44,6 +50,7 @@ class Checks:
     chatter_stable: bool | None = None  # None: not checked
     yield_utilization: np.ndarray | None = None  # (n_c,) P / P_y of the static preload, max over the pass
     yield_enforced: bool = False  # contact_yield: enforce (P / P_y <= 1 is a constraint)
+    chatter_decides: bool = True  # analysis.chatter: decide (stable needs chatter evaluated and absent)
 
 
 @dataclass(frozen=True)
@@ -129,7 +136,7 @@ class Criterion:
         terms = [np.maximum(self._local_ratios(m).max(axis=0) - 1.0, 0.0)]
         if self.needs("restraint"):
             terms.append([max(restraint_utilization(m.restraint_load_factor) - 1.0, 0.0)])
-        if m.chatter_stable is False:
+        if m.chatter_stable is False and getattr(m, "chatter_decides", True):
             terms.append([max(m.chatter_spectral_radius - 1.0, 0.0)])
         terms.append(yield_excess(m))
         return np.concatenate([np.asarray(t, float) for t in terms])
@@ -158,13 +165,13 @@ class Criterion:
         if np.any(y_ex > 0) and not lifted:  # contact_yield: enforce, a contact above P_y
             i = int(np.argmax(y_ex))
             check, contact, utilization = "contact yield", c.names[i], max(utilization, 1.0 + float(y_ex[i]))
-        chatter = c.chatter_stable is False
+        chatter = c.chatter_decides and c.chatter_stable is False
         if chatter:  # the forced-vibration analysis does not hold: its own reason
             check, contact = "chatter", "cutter-workpiece"
             utilization = max(utilization, c.chatter_spectral_radius)
         violation = self.violation(c)
         stable = (not lifted and not chatter and violation == 0.0 and utilization <= 1.0
-                  and bool(np.all(c.liftoff_m <= 0)))
+                  and bool(np.all(c.liftoff_m <= 0)) and (not c.chatter_decides or c.chatter_stable is True))
         return Verdict(stable=stable, limiting_check=check, limiting_contact=contact, utilization=utilization,
                        violation=violation, worst_position_index=worst_pos)
 
@@ -177,7 +184,8 @@ class Criterion:
             return Rank(True, True, False, False, 0, 0.0, norm)
         e = self.excesses(margins)
         finite = np.isfinite(e)
-        return Rank(True, False, bool(np.any(margins.static_lifted)), margins.chatter_stable is False,
+        return Rank(True, False, bool(np.any(margins.static_lifted)),
+                    margins.chatter_stable is False and getattr(margins, "chatter_decides", True),
                     int(np.sum(~finite)), float(e[finite].sum()), norm)
 
     def __repr__(self) -> str:
@@ -232,7 +240,10 @@ class Nonlinear(Criterion):
         ``check`` (a :class:`~clampopt.checks.nonlinear.NonlinearPassResult` over every
         sampled position). Utilisation: ``max (1 - min P(t) / P_static)`` over contacts and
         positions (1: a contact reaches zero force); violation: the share of positions that
-        fail."""
+        fail. Chatter decides here too (``analysis.chatter: decide``): the fast margins'
+        spectral radius at every position that cuts (``fast.chatter_stable`` True needed; an
+        unevaluated chatter check certifies nothing) and the regenerative arbiter's time
+        history (limiting 'nonlinear chatter' where the vibration grows or teeth leave the cut)."""
         p_static = np.stack([r.static_normal_force_n for r in check.results])  # (n_pos, n_c)
         with np.errstate(divide="ignore", invalid="ignore"):
             use = np.where(p_static > 0, 1.0 - check.min_normal_force_n / p_static, np.inf)
@@ -247,9 +258,17 @@ class Nonlinear(Criterion):
                 limiting, contact = "nonlinear separation", fast.names[int(np.argmax(sep))]
             else:
                 limiting, contact = "nonlinear drift", "workpiece"
-        return replace(fast, criterion="nonlinear", stable=bool(check.stable), limiting_check=limiting,
-                       limiting_contact=contact, utilization=float(use.max()),
-                       violation=float(failing.mean()))
+            if np.any(check.chatters_at[failing]) and not np.any(sep):
+                limiting, contact = "nonlinear chatter", "cutter-workpiece"
+        stable, utilization, violation = bool(check.stable), float(use.max()), float(failing.mean())
+        if getattr(fast, "chatter_decides", True) and fast.chatter_stable is not True:
+            stable = False
+            limiting, contact = ("chatter" if fast.chatter_stable is False else "chatter not evaluated"), \
+                "cutter-workpiece"
+            utilization = max(utilization, fast.chatter_spectral_radius if fast.chatter_stable is False else np.inf)
+            violation = max(violation, fast.chatter_spectral_radius - 1.0 if fast.chatter_stable is False else np.inf)
+        return replace(fast, criterion="nonlinear", stable=stable, limiting_check=limiting,
+                       limiting_contact=contact, utilization=utilization, violation=violation)
 
 
 def get_criterion(criterion: "str | Criterion") -> Criterion:

@@ -115,6 +115,7 @@ from clampopt.kernels.nonlinear import (CONE_TOLERANCE, TANGENTIAL_ELASTIC, TANG
                                        TANGENTIAL_PRELOAD, TANGENTIAL_SECANT, ContactOutput, ContactParams,
                                        NonlinearStepping, NonlinearSystem, TangentialState, contact_forces,
                                        integrate_contact_nonlinear)
+from clampopt.checks.regeneration import regen_system, regeneration_summary, tool_omega_max_rad_per_s
 from clampopt.checks.nonlinear_result import NonlinearPassResult, NonlinearResult  # noqa: F401 (re-exported)
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
@@ -214,8 +215,9 @@ def _omega_max_rad_per_s(m: np.ndarray, k: np.ndarray) -> float:
 
 
 def _time_step_s(case: Case, setup: PassSetup, omega_max_rad_per_s: float, steps_per_tooth_or_dt,
-                 dt_factor: float, steps_per_revolution: int | None) -> tuple[int, float]:
-    """Steps per revolution and time step (s), checked against the central-difference limit."""
+                 dt_factor: float, steps_per_revolution: int | None, per_tooth: bool = False) -> tuple[int, float]:
+    """Steps per revolution and time step (s), checked against the central-difference limit;
+    ``per_tooth``: a whole number of steps a tooth period (the regenerative chip's delay)."""
     omega_max = omega_max_rad_per_s
     rev_s = 2 * np.pi / setup.spindle_omega_rad_per_s
     n_samples = setup.generalized_force.shape[1]
@@ -224,6 +226,8 @@ def _time_step_s(case: Case, setup: PassSetup, omega_max_rad_per_s: float, steps
     else:
         spr = _steps_per_revolution(steps_per_tooth_or_dt, n_samples, case.cutting.flutes, rev_s,
                                     dt_factor * 2.0 / omega_max)
+    if per_tooth and spr % case.cutting.flutes:
+        spr += case.cutting.flutes - spr % case.cutting.flutes
     dt = rev_s / spr
     if dt * omega_max >= 1.8:
         raise ValueError(f"time step {dt:.3g} s is too large for the highest contact mode "
@@ -309,10 +313,10 @@ def _build_result(case: Case, setup: PassSetup, p_idx: int, clamp_forces_n: np.n
                   histories, *, clamp_model: str, tangential_model: str, damping_model: str, dt_s: float,
                   steps_per_rev: int, revolutions: int, ramp_revolutions: float, transient_revolutions: int,
                   drift_window: int, omega_max_rad_per_s: float, decimate: int, drift_tol_m: float,
-                  initial_residual_n: np.ndarray) -> NonlinearResult:
+                  initial_residual_n: np.ndarray, regeneration=None) -> NonlinearResult:
     """:class:`NonlinearResult` from the integrator's histories and per-revolution statistics."""
     fx = case.fixture
-    hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q = histories
+    hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q = histories[:7]
     after = slice(transient_revolutions, revolutions)
     n_after = revolutions - transient_revolutions
     dq = (mean_q[-1] - mean_q[-1 - drift_window]) / drift_window
@@ -353,6 +357,7 @@ def _build_result(case: Case, setup: PassSetup, p_idx: int, clamp_forces_n: np.n
         contact_drift_per_rev_m=contact_drift,
         drift_tol_m=float(drift_tol_m),
         initial_residual_n=initial_residual_n,
+        regeneration=regeneration,
     )
 
 
@@ -366,7 +371,8 @@ def _with_half_step_convergence(result: NonlinearResult, case: Case, setup: Pass
                               ramp_revolutions=result.ramp_revolutions,
                               transient_revolutions=result.transient_revolutions,
                               drift_window=result.drift_window,
-                              static=static, steps_per_revolution=2 * result.steps_per_revolution)
+                              static=static, steps_per_revolution=2 * result.steps_per_revolution,
+                              regenerative=result.regeneration is not None)
     scale_p = np.maximum(np.abs(result.static_normal_force_n), 1.0)
     conv = {
         "dt_half_s": fine.dt_s,
@@ -387,7 +393,7 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                        transient_revolutions: int | None = None, drift_window: int | None = None,
                        dt_factor: float = 0.1, check_convergence: bool = False,
                        static: StaticSolution | None = None,
-                       steps_per_revolution: int | None = None) -> NonlinearResult:
+                       steps_per_revolution: int | None = None, regenerative: bool = True) -> NonlinearResult:
     """Nonlinear time-domain check (docs/model.md Section 7, check 4) at one sampled tool position.
 
     ``revolutions``: default ``case.analysis.revolutions``. ``steps_per_tooth_or_dt``:
@@ -401,7 +407,9 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     (default ``min(5, revolutions - transient - 1)``). ``static``: the static solution at
     the position, if already solved. ``steps_per_revolution`` overrides the step choice.
     ``check_convergence``: repeat at half the step and store the changes in
-    ``result.convergence``. See the module docstring for the model."""
+    ``result.convergence``. ``regenerative`` (default): the spindle–tool modes and the
+    regenerative chip (:mod:`clampopt.checks.regeneration`); False (or a ``constant_load``):
+    the kinematic drive of a chatter-free cut. See the module docstring for the model."""
     p_idx, mode = _check_options(setup, position_index, clamp_model, tangential_model, damping_model)
     fc = np.asarray(clamp_forces_n, float).ravel()
     n_rev, transient_revolutions, drift_window = _revolution_windows(case, revolutions, ramp_revolutions,
@@ -410,8 +418,12 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     if static is None:
         static = solve_static(problem, fc)
     m, k, c, k_c = linear_matrices(setup, p_idx, static, case.damping)
+    regen_on = bool(regenerative) and constant_load is None and not setup.engagement[p_idx].in_air
     omega_max = _omega_max_rad_per_s(m, k)
-    spr, dt = _time_step_s(case, setup, omega_max, steps_per_tooth_or_dt, dt_factor, steps_per_revolution)
+    if regen_on:
+        omega_max = max(omega_max, tool_omega_max_rad_per_s(case))
+    spr, dt = _time_step_s(case, setup, omega_max, steps_per_tooth_or_dt, dt_factor, steps_per_revolution,
+                           per_tooth=regen_on)
     wr = np.ascontiguousarray(setup.wrench[p_idx])
     a_vel, b_vel, v_inel_map = _velocity_update(m, k, c, k_c, wr, dt, damping_model)
 
@@ -423,16 +435,19 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     n_steps = n_rev * spr
     ramp_steps = int(round(ramp_revolutions * spr))
     decimate = max(1, spr // setup.generalized_force.shape[1])
+    rg = regen_system(case, setup, p_idx, spr, dt, load_scale) if regen_on else None
     histories = integrate_contact_nonlinear(
         NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force),
         NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt)),
-        cp, state0, p0)
+        cp, state0, p0, rg)
     result = _build_result(case, setup, p_idx, fc, static, histories, clamp_model=clamp_model,
                            tangential_model=tangential_model, damping_model=damping_model, dt_s=dt,
                            steps_per_rev=spr, revolutions=n_rev, ramp_revolutions=ramp_revolutions,
                            transient_revolutions=transient_revolutions, drift_window=drift_window,
                            omega_max_rad_per_s=omega_max, decimate=decimate, drift_tol_m=drift_tol_m,
-                           initial_residual_n=initial_residual)
+                           initial_residual_n=initial_residual,
+                           regeneration=None if rg is None else regeneration_summary(case, rg, histories,
+                                                                                     transient_revolutions))
     if not check_convergence:
         return result
     return _with_half_step_convergence(result, case, setup, static, load_scale, constant_load)

@@ -1,6 +1,7 @@
 """Results of the nonlinear contact check (docs/model.md Section 7, check 4): one sampled tool
 position (:class:`NonlinearResult`) and several (:class:`NonlinearPassResult`), with the
-verdict rule — no separation after the entry transient and no drift."""
+verdict rule — no separation after the entry transient, no drift and, with the regenerative
+chip, no chatter in the time history (:class:`clampopt.checks.regeneration.Regeneration`)."""
 
 from __future__ import annotations
 
@@ -49,6 +50,12 @@ class NonlinearResult:
     drift_tol_m: float
     initial_residual_n: np.ndarray  # (6,) weight + static contact wrench as evaluated here
     convergence: dict | None = field(default=None)
+    regeneration: object | None = field(default=None)  # Regeneration (None: kinematic drive, no regenerative chip)
+
+    @property
+    def chatters(self) -> bool:
+        """The regenerative time history chatters (growing vibration, or teeth out of the cut)."""
+        return self.regeneration is not None and bool(self.regeneration.chatters)
 
     @property
     def separated_contacts(self) -> np.ndarray:
@@ -72,8 +79,9 @@ class NonlinearResult:
 
     @property
     def stable(self) -> bool:
-        """Check 4 holds: no separation after the transient and no drift."""
-        return not self.separated and not self.drifting
+        """Check 4 holds: no separation after the transient, no drift, no chatter."""
+        decides = self.regeneration is not None and self.regeneration.decides
+        return not self.separated and not self.drifting and not (decides and self.chatters)
 
     def summary(self) -> str:
         reasons = []
@@ -81,11 +89,16 @@ class NonlinearResult:
             reasons.append("separation: " + ", ".join(n for n, s in zip(self.names, self.separated_contacts) if s))
         if self.drifting:
             reasons.append(f"drift {self.max_drift_per_rev_m:.3g} m/rev > {self.drift_tol_m:.3g}")
+        rg = self.regeneration
+        if self.chatters:
+            reasons.append(f"chatter: growth {rg.growth_per_tooth:.4g} a tooth period, "
+                           f"{rg.teeth_out_of_cut} teeth out of the cut, amplitude {rg.amplitude_m * 1e6:.3g} um")
         verdict = "holds" if self.stable else "FAILS (" + "; ".join(reasons) + ")"
         lines = [f"nonlinear check, position {self.position_index}, clamp forces "
                  f"{np.array2string(self.clamp_forces_n, precision=1)} N ({self.clamp_model} clamps), "
                  f"{self.revolutions} rev, dt {self.dt_s:.3g} s: {verdict}; "
-                 f"drift {self.max_drift_per_rev_m:.3g} m/rev"]
+                 f"drift {self.max_drift_per_rev_m:.3g} m/rev"
+                 + ("" if rg is None else f"; regenerative chip: growth {rg.growth_per_tooth:.4g} a tooth period")]
         lines.append("contact  P_static (N)  min P (N)  max P (N)  slip/rev (um)  separations  separated")
         sep = self.separated_contacts
         for i, n in enumerate(self.names):
@@ -111,6 +124,26 @@ class NonlinearPassResult:
     @property
     def stable(self) -> bool:
         return bool(np.all(self.stable_at))
+
+    @property
+    def regenerative(self) -> bool:
+        return any(r.regeneration is not None for r in self.results)
+
+    @property
+    def chatters_at(self) -> np.ndarray:
+        """(n_pos,) bool: the regenerative time history chatters at the position."""
+        return np.array([r.chatters for r in self.results], bool)
+
+    @property
+    def growth_per_tooth(self) -> np.ndarray:
+        """(n_pos,) the defect's growth factor a tooth period (nan: decayed, or no regeneration)."""
+        return np.array([np.nan if r.regeneration is None else r.regeneration.growth_per_tooth
+                         for r in self.results])
+
+    @property
+    def chatter_amplitude_m(self) -> np.ndarray:
+        """(n_pos,) the defect in the last revolution (the limit cycle where it chatters)."""
+        return np.array([np.nan if r.regeneration is None else r.regeneration.amplitude_m for r in self.results])
 
     def worst(self) -> int:
         """Index (into ``positions``/``results``) of the position that fails hardest, the one

@@ -19,9 +19,12 @@ are found once per fixture (convex hull of the homogenised generators), after wh
 
 :class:`PassEvaluator` is the one evaluation function ``clamp forces -> margins`` that the
 optimiser calls: everything that does not depend on the clamp forces is computed once. It
-computes the checks its criterion needs (:mod:`clampopt.checks.criteria`; all of them and
-chatter with ``all_checks``) and leaves the verdict, and the ranking of candidates, to the
-criterion.
+computes the checks its criterion needs (:mod:`clampopt.checks.criteria`; all of them with
+``all_checks``) and leaves the verdict, and the ranking of candidates, to the criterion.
+Chatter decides under every criterion (:mod:`clampopt.checks.chatter_check`): in the inner
+loop it is evaluated last, only for a candidate that every other deciding check holds, at the
+active positions (proved by the norm bound where it can); with ``all_checks`` at every
+position that cuts, by the eigenvalues.
 """
 
 from __future__ import annotations
@@ -70,6 +73,8 @@ class Margins:
     yield_enforced: bool = False  # contact_yield: enforce: P / P_y <= 1 decides with the criterion
     liftoff_ratio_along_pass: np.ndarray | None = field(default=None, repr=False)  # (n_pos, n_c) max d_z/delta_z
     slip_ratio_along_pass: np.ndarray | None = field(default=None, repr=False)  # (n_pos, n_c) max |Q|/(mu P)
+    chatter_decides: bool = True  # analysis.chatter: decide
+    chatter: object | None = field(default=None, repr=False)  # ChatterVerdict (positions, spectral radii)
 
 
 def _restraint_instants(setup: PassSetup, acc, instants):
@@ -153,6 +158,16 @@ class PassEvaluator:
         to_origin[:, :3, 3:] = skew(com).transpose(0, 2, 1)
         self._to_origin = to_origin
         self.evaluations = 0
+        self._chatter = None
+
+    @property
+    def chatter(self):
+        """The pass's :class:`~clampopt.checks.chatter_check.PassChatter` (active positions)."""
+        if self._chatter is None:
+            from clampopt.checks.chatter_check import PassChatter
+
+            self._chatter = PassChatter(self.case, self.setup)
+        return self._chatter
 
     def _time(self, harm, basis):
         """Re(sum_k c_k e^{i w_k t}) at the evaluation instants, (n_pos, n_i, 6)."""
@@ -205,14 +220,6 @@ class PassEvaluator:
         w_h = np.matmul(w_h, self._to_origin)
         return load_factor(self.restraint, fc, self._gravity[:, 0], w_m, fx.min_locator_force_n, harmonics=w_h)
 
-    def _chatter(self, r: _Response) -> tuple[float, bool]:
-        """Regenerative chatter at the operating point (docs/model.md Section 6): the largest
-        monodromy spectral radius over the checked positions, and whether it is below 1."""
-        from clampopt.checks.chatter import pass_chatter
-
-        ch = pass_chatter(self.case, self.setup, r.dyn)
-        return ch.max_spectral_radius, ch.stable
-
     def __call__(self, clamp_forces_n, all_checks: bool = True) -> Margins:
         """The checks the criterion needs (all of them, and chatter, with ``all_checks``) and
         the criterion's verdict."""
@@ -234,14 +241,23 @@ class PassEvaluator:
         else:
             lam_pos, r_idx, lam_min = np.full(n_pos, np.nan), 0, np.nan
         static_lifted = r.statics.normal_force_n.min(axis=0) <= 1e-6 * max(fc.max(), 1.0)
-        chatter_rho, chatter_ok = self._chatter(r) if all_checks and not self.quasi_static else (float("nan"), None)
         yield_u = (r.statics.normal_force_n / fx.laws.yield_force_n).max(axis=0)
-        v = self.rule.verdict(Checks(
+        checks = Checks(
             names=fx.names, liftoff_m=lift.liftoff_m, liftoff_ratio=lift.ratio,
             liftoff_ratio_along_pass=lift.ratio_along_pass, slip_ratio=slip.ratio,
             slip_ratio_along_pass=slip.ratio_along_pass, restraint_load_factor=lam_min,
-            static_lifted=static_lifted, chatter_spectral_radius=chatter_rho, chatter_stable=chatter_ok,
-            yield_utilization=yield_u, yield_enforced=fx.enforce_yield))
+            static_lifted=static_lifted, yield_utilization=yield_u, yield_enforced=fx.enforce_yield,
+            chatter_decides=False)
+        decides = self.case.analysis.chatter_decides
+        verdict_c = None
+        if all_checks:  # every position that cuts, eigenvalues
+            verdict_c = self.chatter.check(r.dyn, exact=True)
+        elif decides and self.rule.verdict(checks).stable:  # last, and only where the rest holds
+            verdict_c = self.chatter.check_active(r.dyn)
+        chatter_rho = float("nan") if verdict_c is None else verdict_c.max_spectral_radius
+        chatter_ok = None if verdict_c is None else verdict_c.stable
+        v = self.rule.verdict(replace(checks, chatter_spectral_radius=chatter_rho, chatter_stable=chatter_ok,
+                                      chatter_decides=decides))
         return Margins(
             clamp_forces_n=fc, criterion=self.criterion, liftoff_m=lift.liftoff_m, liftoff_ratio=lift.ratio,
             slip_n=slip.slip_n, slip_ratio=slip.ratio, worst_position_index=v.worst_position_index,
@@ -251,7 +267,8 @@ class PassEvaluator:
             limiting_contact=v.limiting_contact, violation=v.violation, utilization=v.utilization,
             names=fx.names, chatter_spectral_radius=chatter_rho, chatter_stable=chatter_ok,
             yield_enforced=fx.enforce_yield, liftoff_ratio_along_pass=lift.ratio_along_pass,
-            slip_ratio_along_pass=slip.ratio_along_pass if np.any(np.isfinite(slip.ratio)) else None)
+            slip_ratio_along_pass=slip.ratio_along_pass if np.any(np.isfinite(slip.ratio)) else None,
+            chatter_decides=decides, chatter=verdict_c)
 
     def rank_key(self, margins: Margins):
         """The criterion's lexicographic ordering key (:meth:`Criterion.rank_key`)."""

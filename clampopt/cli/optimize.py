@@ -13,6 +13,7 @@ from clampopt.cli._common import (EXIT_INFEASIBLE, EXIT_UNSTABLE, ConfigArg, NoP
                                   named_forces, registry_help, writing)
 from clampopt.cli.simulate import print_nonlinear
 from clampopt.cli.stability import CRITERION_HELP
+from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
 from clampopt.io import results
 from clampopt.registry import OPTIMIZERS
 from clampopt.cli._progress import Progress, compile_notice
@@ -176,9 +177,16 @@ def print_optimum(run: OptimizeRun) -> None:
         typer.echo(f"certified: the nonlinear contact check holds at {int(run.check.stable_at.sum())} of "
                    f"{len(run.check.stable_at)} sampled positions{below}; {c.simulations} integrations, "
                    f"{c.wall_time_s:.1f} s")
+    if not case.analysis.chatter_decides:
+        typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
     if m.chatter_stable is not None:
+        lim = run.chatter_limit
+        ratio = "" if lim is None or not lim.max_depth_m < float("inf") else (
+            f"; chatter-free up to a_p {lim.max_depth_m * 1e3:.2f} mm at {lim.spindle_speed_rpm:g} rpm "
+            f"(a_p/a_lim {lim.depth_ratio:.2f})")
         typer.echo(f"chatter at the answer: spectral radius {m.chatter_spectral_radius:.4f} "
-                   f"({'chatter-free' if m.chatter_stable else 'CHATTERS'})")
+                   f"({'chatter-free' if m.chatter_stable else 'CHATTERS'}, margin {1 - m.chatter_spectral_radius:.3f})"
+                   + ratio)
     typer.echo(f"verdict at the answer: {verdict_text(m)}; restraint load factor {m.restraint_load_factor:.3f}; max yield utilisation "
                f"{max_yield_utilization(run):.1f} (P_y {case.fixture.laws.yield_force_n.min():.0f} N)")
     typer.echo(f"{res.evaluations} evaluations, {res.wall_time_s:.2f} s; upper bound {res.upper_bound_n:.0f} N")

@@ -11,6 +11,7 @@ import typer
 from clampopt.cli._common import (EXIT_UNSTABLE, ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, PassOpt, library_errors,
                                   load, named_forces, parse_clamp_forces, registry_help, table, writing)
 from clampopt.cli.simulate import print_nonlinear
+from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import verdict_text
 from clampopt.runs.stability import deciding_checks_text, run_stability
@@ -33,7 +34,7 @@ def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Opti
         forces_text = named_forces(case.fixture.clamp_names, run.clamp_forces_n)
         typer.echo(f"pass {run.pass_index}: clamp forces {forces_text}"
                    f"{' (quasi-static)' if quasi_static else ''}, {run.setup.n_positions} tool positions")
-        print_margins(case, run.margins, run.setup)
+        print_margins(case, run.margins, run.setup, run.chatter_limit)
         if run.check is not None:
             typer.echo("nonlinear contact check (decides under the nonlinear criterion):")
             print_nonlinear(case, run.check, run.setup)
@@ -44,8 +45,8 @@ def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Opti
         raise typer.Exit(EXIT_UNSTABLE)
 
 
-def print_margins(case, margins, setup) -> None:
-    """Per-contact table, restraint factor and verdict."""
+def print_margins(case, margins, setup, chatter_limit=None) -> None:
+    """Per-contact table, restraint factor, chatter (with its advice when it chatters) and verdict."""
     fx = case.fixture
     rows = []
     for i, name in enumerate(fx.names):
@@ -62,8 +63,19 @@ def print_margins(case, margins, setup) -> None:
     if np.any(margins.static_lifted):
         typer.echo("static lift-off under clamping alone at: " +
                    ", ".join(n for n, b in zip(fx.names, margins.static_lifted) if b))
+    if not case.analysis.chatter_decides:
+        typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
     if margins.chatter_stable is not None:
-        typer.echo(f"chatter: spectral radius {margins.chatter_spectral_radius:.4f} "
-                   f"({'chatter-free' if margins.chatter_stable else 'CHATTERS: the forced-vibration analysis does not hold'})")
+        decides = "decides" if case.analysis.chatter_decides else "reported only (analysis.chatter: report)"
+        ratio = ""
+        if chatter_limit is not None and chatter_limit.max_depth_m < float("inf"):
+            ratio = (f"; chatter-free up to a_p {chatter_limit.max_depth_m * 1e3:.2f} mm at "
+                     f"{chatter_limit.spindle_speed_rpm:g} rpm (a_p/a_lim {chatter_limit.depth_ratio:.2f})")
+        typer.echo(f"chatter ({decides}): spectral radius {margins.chatter_spectral_radius:.4f} "
+                   f"({'chatter-free' if margins.chatter_stable else 'CHATTERS'}, margin "
+                   f"{1 - margins.chatter_spectral_radius:.3f}){ratio}")
+        if not margins.chatter_stable and chatter_limit is not None:
+            for line in chatter_limit.lines():
+                typer.echo(f"  {line}")
     typer.echo(f"verdict: {verdict_text(margins)}; the {margins.criterion} criterion decides by "
                f"{deciding_checks_text(margins.criterion)}")

@@ -165,6 +165,7 @@ def build_analysis(a: AnalysisSpec) -> Analysis:
         friction_facets=a.friction_facets,
         chatter_method=CHATTER_METHODS.canonical(a.chatter_method),
         chatter_intervals=a.chatter_intervals,
+        chatter_decides=a.chatter == "decide",
         lobes_min_rpm=a.lobes_min_rpm,
         lobes_max_rpm=a.lobes_max_rpm,
         lobes_speeds=a.lobes_speeds,

@@ -33,7 +33,8 @@ from clampopt.model.geometry import MassProperties
 from clampopt.model.statics import StaticSolution
 from clampopt.registry import CRITERIA, OPTIMIZERS
 
-SCHEMA_VERSION = "3"  # 2: input digest (input_digest, input_config_sha256, input_options); 3: continuation
+SCHEMA_VERSION = "4"  # 2: input digest (input_digest, input_config_sha256, input_options); 3: continuation;
+# 4: chatter decides (chatter_* datasets, chatter_limit, the regenerative arbiter)
 
 
 def _sha256(obj) -> str:
@@ -114,6 +115,10 @@ def result_file(path: str | Path, case: Case, command: str, pass_index: int, inp
             f.attrs["created_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
             f.attrs["pass_index"] = int(pass_index)
             f.attrs["schema_version"] = SCHEMA_VERSION
+            if not case.analysis.chatter_decides:  # said first: nothing here is certified against chatter
+                from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
+
+                f.attrs["warning"] = CHATTER_OFF_WARNING
             for key, value in (inputs or {}).items():
                 f.attrs[key] = value
             write_contacts(f, case)
@@ -320,10 +325,6 @@ def write_stability(f: h5py.File, margins, setup, group: str = "stability") -> h
             "(n_pos, n_c) max |Q| / (mu P) at each sampled position")
     put(g, "static_lifted", margins.static_lifted, "", "contact without preload under clamping alone")
     put(g, "yield_utilization", margins.yield_utilization, "1", "P / P_y of the static preload (max over the pass)")
-    if margins.chatter_stable is not None:
-        put(g, "chatter_spectral_radius", margins.chatter_spectral_radius, "1",
-            "monodromy spectral radius at the operating point (< 1: chatter-free)")
-        put(g, "chatter_stable", bool(margins.chatter_stable), "")
     return g
 
 

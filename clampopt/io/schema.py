@@ -358,6 +358,11 @@ class AnalysisSpec(Strict):
                                               "semi-discretisation, the cross-check)")
     chatter_intervals: int = Field(default=40, ge=10, le=400, description="discretisation intervals a tooth period "
                                    "(chatter and lobes)")
+    chatter: Literal["decide", "report"] = Field(
+        default="decide", description="decide (default): regenerative chatter (monodromy spectral radius >= 1 at a "
+        "sampled position, and growth in the regenerative arbiter) makes a candidate unstable under every "
+        "criterion; report: chatter is computed and reported but decides nothing (the result file and the report "
+        "say so on their first line; nothing is then certified against chatter)")
     lobes_min_rpm: float = Field(default=500.0, gt=0, description="stability lobes: lowest spindle speed")
     lobes_max_rpm: float = Field(default=8000.0, gt=0, description="stability lobes: highest spindle speed")
     lobes_speeds: int = Field(default=200, ge=2, le=5000, description="stability lobes: number of speeds")

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from clampopt.kernels.contact import series_force, series_normal_force_reference
+from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
 #: (the static solution lies on the cone to the solver's round-off)
@@ -83,6 +84,38 @@ class NonlinearStepping(NamedTuple):
     ramp_steps: int  # linear load ramp, 0 = none
     decimate: int  # history every ``decimate`` steps
     dt_s: float
+
+
+class RegenSystem(NamedTuple):
+    """The regenerative cut of the arbiter (docs/model.md Section 7, check 4, regenerative
+    chip): the spindle–tool modes and the chip from the relative tool–workpiece displacement
+    at the cutting point now and one tooth period ago. ``active`` False: the kinematic drive
+    table of :class:`NonlinearSystem` instead (the arbiter without regeneration).
+
+    Relative displacement (pass frame x_p, y_p) ``r = sum_m dir_m[:2] x_m - wp_cut q``; the
+    force on the tool ``F = tool_force(Omega t, r(t) - r(t - T))`` (pass frame, zero for a tooth
+    whose chip is <= 0); the workpiece receives ``force_map F``, tool mode ``m`` ``dir_m . F``.
+    Each tool mode advances by the same central differences as the workpiece:
+    ``v_(n+1/2) = a_t v_(n-1/2) + b_t (dir . F - k_t x_n)``, ``x_(n+1) = x_n + dt v_(n+1/2)``."""
+
+    active: bool
+    tool: ToolParams
+    omega_rad_per_s: float  # spindle speed
+    wp_cut: np.ndarray  # (2, 6) q -> pass-frame (x, y) displacement of the workpiece at the cutting point
+    force_map: np.ndarray  # (6, 3) pass-frame force on the tool -> generalised force on the workpiece
+    tool_dir: np.ndarray  # (n_m, 3) pass-frame direction of each tool mode
+    tool_a: np.ndarray  # (n_m,) (m - dt/2 c) / (m + dt/2 c)
+    tool_b: np.ndarray  # (n_m,) dt / (m + dt/2 c)
+    tool_k: np.ndarray  # (n_m,) stiffness, N/m
+    delay_steps: int  # tooth period in steps
+    runout: bool  # the kinematic force is periodic over the revolution, not the tooth period
+
+
+def no_regeneration(n_c: int = 0) -> RegenSystem:
+    """An inactive :class:`RegenSystem` (the arbiter driven by the kinematic table)."""
+    z = np.zeros(0)
+    tool = ToolParams(0.0, 1, z, z, np.zeros((0, 2)), np.zeros(1), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
+    return RegenSystem(False, tool, 0.0, np.zeros((2, 6)), np.zeros((6, 3)), np.zeros((0, 3)), z, z, z, 1, False)
 
 
 @njit(cache=True)
@@ -162,12 +195,23 @@ def contact_forces(d, d_prev, cp, state, out):
         x[j + 2] = p
 
 
-@njit(cache=True)
-def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init):
+def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
     """Central-difference integration from rest at q = 0 with the tangential state
     ``state0`` (copied) and normal forces ``p_init``; returns histories (q, local forces,
     decimated) and per-revolution statistics (min and max P, slip, separation events,
-    mean position)."""
+    mean position). ``regen`` (:class:`RegenSystem`): the regenerative cut instead of the
+    kinematic drive table; then also (:func:`_integrate` outputs 8-12) the per-revolution
+    regeneration statistics and the decimated relative displacement and tool force."""
+    out = _integrate(sys, stepping, cp, state0, p_init, no_regeneration() if regen is None else regen)
+    return out if regen is not None and regen.active else out[:7]
+
+
+@njit(cache=True)
+def _integrate(sys, stepping, cp, state0, p_init, rg):
+    """:func:`integrate_contact_nonlinear`'s loop. Regeneration statistics per revolution:
+    the largest ``|r(t) - r(t - T)|`` (tooth-period defect, the regenerative chip offset), the
+    largest ``|r(t) - r(t - T_rev)|`` (revolution defect) and the steps at which an engaged
+    tooth with a positive kinematic chip has none (jumped out of the cut)."""
     n_steps = stepping.n_steps
     steps_per_rev = stepping.steps_per_rev
     ramp_steps = stepping.ramp_steps
@@ -202,6 +246,17 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init):
     for i in range(n_c):
         p_prev[i] = p_init[i]
     n_load = load.shape[0]
+    # regenerative cut: tool modes, the relative displacement over one revolution (ring buffer)
+    n_m = rg.tool_dir.shape[0]
+    xt = np.zeros(n_m)
+    vt = np.zeros(n_m)
+    ring = np.zeros((steps_per_rev if rg.active else 1, 2))
+    f_tool = np.zeros(3)
+    tooth_defect = np.zeros(n_rev)
+    rev_defect = np.zeros(n_rev)
+    out_of_cut = np.zeros(n_rev, np.int64)
+    hist_r = np.zeros((n_hist if rg.active else 0, 2))
+    hist_f = np.zeros((n_hist if rg.active else 0, 3))
     for n in range(n_steps):
         # local contact displacements d = W^T q
         for k in range(n3):
@@ -213,9 +268,49 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init):
         scale = 1.0
         if ramp_steps > 0 and n < ramp_steps:
             scale = n / ramp_steps
+        r = n // steps_per_rev
+        if rg.active:
+            rx = 0.0
+            ry = 0.0
+            for m in range(n_m):
+                rx += rg.tool_dir[m, 0] * xt[m]
+                ry += rg.tool_dir[m, 1] * xt[m]
+            for a in range(n_dof):
+                rx -= rg.wp_cut[0, a] * q[a]
+                ry -= rg.wp_cut[1, a] * q[a]
+            slot = n % steps_per_rev
+            back = (n - rg.delay_steps) % steps_per_rev
+            ox = rx - ring[back, 0] if n >= rg.delay_steps else rx
+            oy = ry - ring[back, 1] if n >= rg.delay_steps else ry
+            if n >= steps_per_rev:
+                e = math.sqrt((rx - ring[slot, 0]) ** 2 + (ry - ring[slot, 1]) ** 2)
+                if e > rev_defect[r]:
+                    rev_defect[r] = e
+            e = math.sqrt(ox * ox + oy * oy)
+            if e > tooth_defect[r]:
+                tooth_defect[r] = e
+            ring[slot, 0] = rx
+            ring[slot, 1] = ry
+            # the phase within the force's period (tooth; revolution with runout): periodic to the bit
+            phase = rg.omega_rad_per_s * (n % (steps_per_rev if rg.runout else rg.delay_steps)) * dt
+            out_of_cut[r] += tool_force(phase, rg.tool, scale, ox, oy, f_tool)
+            for m in range(n_m):
+                fm = rg.tool_dir[m, 0] * f_tool[0] + rg.tool_dir[m, 1] * f_tool[1] + rg.tool_dir[m, 2] * f_tool[2]
+                vt[m] = rg.tool_a[m] * vt[m] + rg.tool_b[m] * (fm - rg.tool_k[m] * xt[m])
+            if n % decimate == 0:
+                h = n // decimate
+                hist_r[h, 0] = rx
+                hist_r[h, 1] = ry
+                for c in range(3):
+                    hist_f[h, c] = f_tool[c]
         row = n % n_load
         for a in range(n_dof):
-            s = const_force[a] + scale * load[row, a]
+            s = const_force[a]
+            if rg.active:
+                for c in range(3):
+                    s += rg.force_map[a, c] * f_tool[c]
+            else:
+                s += scale * load[row, a]
             for k in range(n3):
                 s += wrench[a, k] * x[k]
             force[a] = s
@@ -235,7 +330,6 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init):
                 s += a_vel[a, b] * v[b] + b_vel[a, b] * rhs[b]
             vn[a] = s
         # statistics of the state at step n
-        r = n // steps_per_rev
         for i in range(n_c):
             p = p_now[i]
             if p < min_p[r, i]:
@@ -261,11 +355,14 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init):
         for a in range(n_dof):
             v[a] = vn[a]
             q[a] += dt * vn[a]
+        for m in range(n_m):
+            xt[m] += dt * vt[m]
     for r in range(n_rev):
         count = min(steps_per_rev, n_steps - r * steps_per_rev)
         for a in range(n_dof):
             mean_q[r, a] /= count
-    return hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q
+    return (hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q, tooth_defect, rev_defect, out_of_cut,
+            hist_r, hist_f)
 
 
 # --------------------------------------------------------------------------- references
@@ -306,20 +403,36 @@ def contact_forces_reference(d, d_prev, cp: ContactParams, state: TangentialStat
 
 
 def integrate_contact_nonlinear_reference(sys: NonlinearSystem, stepping: NonlinearStepping, cp: ContactParams,
-                                          state0: TangentialState):
+                                          state0: TangentialState, regen: RegenSystem | None = None):
     """Numpy reference of the state histories of :func:`integrate_contact_nonlinear`:
-    returns (q (n_steps, 6) and local forces (n_steps, n_c, 3) at every step)."""
+    returns (q (n_steps, 6) and local forces (n_steps, n_c, 3) at every step); with an
+    active ``regen`` also the relative displacement (n_steps, 2) and the tool force
+    (n_steps, 3) at every step."""
     n_steps, dt = stepping.n_steps, stepping.dt_s
+    rg = regen if regen is not None and regen.active else None
     q, v = np.zeros(6), np.zeros(6)
     d_prev = np.zeros(sys.wrench.shape[1])
     inel_prev = np.zeros_like(d_prev)
     state = state0
-    hist_q, hist_x = [], []
+    hist_q, hist_x, hist_r, hist_f = [], [], [], []
+    if rg is not None:
+        xt, vt = np.zeros(len(rg.tool_k)), np.zeros(len(rg.tool_k))
     for n in range(n_steps):
         d = sys.wrench.T @ q
         state, out = contact_forces_reference(d, d_prev, cp, state)
         scale = n / stepping.ramp_steps if n < stepping.ramp_steps else 1.0
-        force = sys.const_force + scale * sys.load[n % sys.load.shape[0]] + sys.wrench @ out.x
+        if rg is None:
+            drive = scale * sys.load[n % sys.load.shape[0]]
+        else:
+            r = rg.tool_dir[:, :2].T @ xt - rg.wp_cut @ q
+            offset = r - hist_r[n - rg.delay_steps] if n >= rg.delay_steps else r
+            phase = rg.omega_rad_per_s * (n % (stepping.steps_per_rev if rg.runout else rg.delay_steps)) * dt
+            f_tool = scale * tool_force_reference(rg.tool, [phase], offset[None])[0]
+            vt = rg.tool_a * vt + rg.tool_b * (rg.tool_dir @ f_tool - rg.tool_k * xt)
+            drive = rg.force_map @ f_tool
+            hist_r.append(r)
+            hist_f.append(f_tool)
+        force = sys.const_force + drive + sys.wrench @ out.x
         rhs = force + sys.v_inel_map @ ((1.5 * out.inel - 0.5 * inel_prev) / dt)
         inel_prev = out.inel
         hist_q.append(q.copy())
@@ -327,4 +440,8 @@ def integrate_contact_nonlinear_reference(sys: NonlinearSystem, stepping: Nonlin
         v = sys.a_vel @ v + sys.b_vel @ rhs
         q = q + dt * v
         d_prev = d
-    return np.array(hist_q), np.array(hist_x)
+        if rg is not None:
+            xt = xt + dt * vt
+    if rg is None:
+        return np.array(hist_q), np.array(hist_x)
+    return np.array(hist_q), np.array(hist_x), np.array(hist_r), np.array(hist_f)

@@ -94,6 +94,7 @@ class Analysis:
     friction_facets: int  # inscribed friction-cone polygon of the restraint check
     chatter_method: str  # registered name in clampopt.registry.CHATTER_METHODS
     chatter_intervals: int  # discretisation intervals a tooth period
+    chatter_decides: bool  # analysis.chatter: decide (chatter makes a candidate unstable) | report
     lobes_min_rpm: float
     lobes_max_rpm: float
     lobes_speeds: int

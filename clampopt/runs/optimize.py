@@ -16,14 +16,14 @@ import numpy as np
 
 from clampopt.checks.criteria import with_yield
 from clampopt.checks.stability import PassEvaluator
-from clampopt.io import plots, results
+from clampopt.io import chatter_results, plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA, OPTIMIZERS
 from clampopt.runs._common import OptionError, choice, headline, plot_base, require_rigid, resolve_pass
 from clampopt.runs.stability import criterion_name, plot_checks
 from clampopt.study.certify import CertifiedResult, certify
-from clampopt.study.optimize import OptimizeResult, Settings, optimize
+from clampopt.study.optimize import OptimizeResult, Settings, optimize, with_chatter_rounds
 
 REFINEMENTS = ("nonlinear",)
 GRID_MAX_CLAMPS = 3
@@ -100,6 +100,7 @@ class OptimizeRun:
     certified: CertifiedResult | None = None
     refined: object | None = None  # RefineResult
     continuation: "Continuation | None" = None
+    chatter_limit: object | None = None  # ChatterAdvice: chatter-free depth (and speeds when it chatters)
 
     @property
     def stable(self) -> bool:
@@ -123,7 +124,12 @@ class OptimizeRun:
             results.write_workpiece(f, self.setup.masses[0])
             g = results.write_optimize(f, self.result, self.options.settings)
             self._write_actuators(g)
-            results.write_stability(f, self.result.margins, self.setup)
+            st = results.write_stability(f, self.result.margins, self.setup)
+            chatter_results.write_chatter_check(st, self.result.margins, self.setup)
+            if self.chatter_limit is not None:
+                chatter_results.write_chatter_limit(g, self.chatter_limit)
+            if self.check is not None and self.check.regenerative:
+                chatter_results.write_regeneration(st, self.check)
             if self.linear is not None:
                 results.write_linear(g, self.linear)
             if self.certified is not None:
@@ -215,12 +221,36 @@ def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions
     if start is not None and o.method != "rays":
         raise OptionError(f"continuation needs --method rays (given {o.method})")
     if getattr(crit, "certified", False):
-        return _run_certified(case, k, o, crit, progress, start)
+        return with_chatter_limit(_run_certified(case, k, o, crit, progress, start))
+    return with_chatter_limit(_run_fast(case, k, o, crit, progress, start))
+
+
+def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:
+    """The run with its chatter figures (:func:`clampopt.checks.chatter_advice.chatter_limit`):
+    the chatter-free depth at the answer (the depth ratio, the chatter margin in depth); when
+    the answer chatters, the advice at the upper bounds (the stiffest fixture the bounds
+    allow) with the nearest chatter-free speeds, also in the message."""
+    from clampopt.checks.chatter_advice import chatter_limit
+
+    m, s = run.result.margins, run.options.settings
+    upper = run.case.fixture.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)[1]
+    lim = chatter_limit(run.case, run.setup, m, run.result.clamp_forces_n, upper)
+    if lim is None:
+        return run
+    if not run.result.stable and m.limiting_check == "chatter":
+        message = ("the cut chatters for every clamp force within the bounds (spectral radius "
+                   f"{m.chatter_spectral_radius:.3f} at the least-violating candidate): " + "; ".join(lim.lines()))
+        return replace(run, chatter_limit=lim, result=replace(run.result, message=message))
+    return replace(run, chatter_limit=lim)
+
+
+def _run_fast(case: Case, k: int, o: OptimizeOptions, crit, progress, start) -> OptimizeRun:
+    """A fast criterion's answer (and its ``--verify`` / ``--refine``)."""
     ev = PassEvaluator(case, k, o.criterion)
     if start is not None:
         from clampopt.study.certify import rays
 
-        res = rays(ev, o.settings, progress, start_n=start.clamp_forces_n)
+        res = with_chatter_rounds(ev, lambda: rays(ev, o.settings, progress, start_n=start.clamp_forces_n), progress)
         why = res.extras.get("fallback", "")
         cont = Continuation("fallback" if why else "local", k - 1, start.clamp_forces_n, why)
     else:

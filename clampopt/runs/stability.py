@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from clampopt.checks.stability import Margins, PassEvaluator
-from clampopt.io import plots, results
+from clampopt.io import chatter_results, plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
@@ -42,6 +42,7 @@ class StabilityRun:
     setup: PassSetup
     margins: Margins
     check: object | None = None  # NonlinearPassResult at every sampled position (certified criterion)
+    chatter_limit: object | None = None  # ChatterAdvice at the forces (clampopt.checks.chatter_advice)
 
     @property
     def stable(self) -> bool:
@@ -56,8 +57,12 @@ class StabilityRun:
             results.write_workpiece(f, self.setup.masses[0])
             g = results.write_stability(f, self.margins, self.setup)
             g.attrs["quasi_static"] = self.quasi_static
+            chatter_results.write_chatter_check(g, self.margins, self.setup)
+            if self.chatter_limit is not None:
+                chatter_results.write_chatter_limit(g, self.chatter_limit)
             if self.check is not None:
-                results.write_nonlinear(g, self.check, self.setup, "nonlinear")
+                nl = results.write_nonlinear(g, self.check, self.setup, "nonlinear")
+                chatter_results.write_regeneration(nl, self.check)
         return Path(path)
 
     def plot(self, path: str | Path) -> list[Path]:
@@ -102,7 +107,7 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     obj = CRITERIA.get(crit)
     if not getattr(obj, "certified", False):
         ev = PassEvaluator(case, k, crit, quasi_static=quasi_static)
-        return StabilityRun(case, k, forces, crit, quasi_static, ev.setup, ev(forces))
+        return _with_chatter_limit(StabilityRun(case, k, forces, crit, quasi_static, ev.setup, ev(forces)))
     if quasi_static:
         raise OptionError("--quasi-static: the nonlinear criterion is decided by the dynamic simulation; "
                           "use --criterion liftoff-restraint or paper")
@@ -111,7 +116,17 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
 
     ev = PassEvaluator(case, k, obj.screen)
     check = simulate_pass_nonlinear(case, ev.setup, forces)
-    return StabilityRun(case, k, forces, crit, False, ev.setup, with_yield(obj.verdict(ev(forces), check)), check)
+    return _with_chatter_limit(StabilityRun(case, k, forces, crit, False, ev.setup,
+                                            with_yield(obj.verdict(ev(forces), check)), check))
+
+
+def _with_chatter_limit(run: StabilityRun) -> StabilityRun:
+    """The chatter figures at the forces checked (the advice when they chatter)."""
+    from dataclasses import replace
+
+    from clampopt.checks.chatter_advice import chatter_limit
+
+    return replace(run, chatter_limit=chatter_limit(run.case, run.setup, run.margins, run.clamp_forces_n))
 
 
 def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | None = None) -> bool:

@@ -47,89 +47,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from clampopt.checks.nonlinear import NonlinearPassResult, simulate_nonlinear, simulate_pass_nonlinear
+from clampopt.checks.nonlinear import NonlinearPassResult
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
-from clampopt.model.statics import StaticInfeasibleError
 from clampopt.registry import OPTIMIZERS
 from clampopt.study.optimize import _finish
-
-
-class NonlinearOracle:
-    """``F -> holds?`` for one pass, with early exit, an active set of positions and a cache.
-
-    ``check(F, full=False)`` integrates the active positions (most recent failure first) and
-    stops at the first failure; ``full=True`` integrates every position in the same order,
-    also stopping at the first failure."""
-
-    def __init__(self, case: Case, setup: PassSetup, **nonlinear_kwargs):
-        self.case, self.setup = case, setup
-        self.kwargs = nonlinear_kwargs
-        self.order: list[int] = []  # active positions, most recent failure first
-        self.simulations = 0
-        self._cache: dict[tuple, tuple[bool, int | None]] = {}
-
-    def _one(self, f: np.ndarray, p: int) -> bool:
-        self.simulations += 1
-        try:
-            res = simulate_nonlinear(self.case, self.setup, p, f, **self.kwargs)
-        except StaticInfeasibleError:
-            return False
-        return bool(res.stable) and self.within_yield(res.static_normal_force_n)
-
-    def within_yield(self, static_normal_force_n) -> bool:
-        """``contact_yield: enforce`` is a constraint of the search: ``P / P_y <= 1`` at every
-        contact (static preload; always true under ``report``)."""
-        fx = self.case.fixture
-        return not (fx.enforce_yield and np.any(np.asarray(static_normal_force_n) > fx.laws.yield_force_n))
-
-    def seed_active(self, positions) -> None:
-        """Start with ``positions`` active (continuation: the positions that failed during the
-        previous pass's search; with the same positions the same search, whoever ran it)."""
-        self.order = [int(p) for p in sorted(positions) if 0 <= int(p) < self.setup.n_positions]
-        self._cache.clear()
-
-    def _fail(self, p: int) -> None:
-        if p in self.order:
-            self.order.remove(p)
-        else:  # a new active position: a cached "holds" on the old active set no longer says so
-            self._cache = {k: v for k, v in self._cache.items() if k[1] or not v[0]}
-        self.order.insert(0, p)
-
-    def check(self, clamp_forces_n, full: bool = False) -> tuple[bool, int | None]:
-        """(holds, first failing position or None) on the active set (``full``: on all)."""
-        f = np.asarray(clamp_forces_n, float)
-        key = (tuple(np.round(f, 6)), full)
-        if key in self._cache:
-            return self._cache[key]
-        rest = [p for p in range(self.setup.n_positions) if p not in self.order]
-        positions = self.order + rest if (full or not self.order) else list(self.order)
-        out: tuple[bool, int | None] = (True, None)
-        for p in positions:
-            if not self._one(f, p):
-                self._fail(p)
-                out = (False, p)
-                break
-        self._cache[key] = out
-        if out[0] and full:
-            self._cache[(key[0], False)] = out
-        return out
-
-    def confirm(self, clamp_forces_n) -> NonlinearPassResult:
-        """The full nonlinear check at every sampled position (the certificate); under
-        ``contact_yield: enforce`` a position whose static preload exceeds a yield limit fails."""
-        self.simulations += self.setup.n_positions
-        res = simulate_pass_nonlinear(self.case, self.setup, clamp_forces_n, **self.kwargs)
-        yield_ok = np.array([self.within_yield(r.static_normal_force_n) for r in res.results])
-        if not yield_ok.all():
-            res = replace(res, stable_at=res.stable_at & yield_ok)
-        for p in np.flatnonzero(~res.stable_at)[::-1]:
-            self._fail(int(p))
-        return res
+from clampopt.study.oracle import EvaluatorOracle, NonlinearOracle  # noqa: F401 (re-exported)
 
 
 @dataclass
@@ -497,21 +424,6 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
         message += "; actuator limit reached: " + ", ".join(capped)
     return CertifiedResult(f, float(np.linalg.norm(f)), False, certificate, None, below_scale, -1,
                            *args, oracle.simulations, time.perf_counter() - t0, message)
-
-
-class EvaluatorOracle:
-    """The oracle of a fast criterion: ``F -> evaluator(F).stable`` (one evaluation a check)."""
-
-    def __init__(self, evaluator):
-        self.evaluator = evaluator
-        self.order: list[int] = []
-
-    def check(self, clamp_forces_n, full: bool = False) -> tuple[bool, int | None]:
-        m = self.evaluator.batch(np.asarray(clamp_forces_n, float)[None, :])[0]
-        return bool(m.stable), None if m.stable else 0
-
-    def confirm(self, clamp_forces_n):
-        return self.evaluator.batch(np.asarray(clamp_forces_n, float)[None, :])[0]
 
 
 def rays(evaluator, settings, progress=None, start_n=None):

@@ -218,5 +218,30 @@ OPTIMIZERS.register("grid", "deterministic grid over the bounds, refined around 
 def optimize(evaluator: PassEvaluator, settings: Settings, method: str | None = None,
              progress: Progress | None = None) -> OptimizeResult:
     """Run the optimiser ``method`` (a name in :data:`clampopt.registry.OPTIMIZERS`; default
-    ``settings.method``) on one pass."""
-    return OPTIMIZERS.get(method or settings.method)(evaluator, settings, progress)
+    ``settings.method``) on one pass (:func:`with_chatter_rounds`)."""
+    return with_chatter_rounds(evaluator, lambda: OPTIMIZERS.get(method or settings.method)(evaluator, settings,
+                                                                                             progress), progress)
+
+
+CHATTER_ROUNDS = 4
+"""Searches at most per pass when the answer chatters at a position outside the active set."""
+
+
+def with_chatter_rounds(evaluator: PassEvaluator, search: Callable[[], OptimizeResult],
+                        progress: Progress | None = None) -> OptimizeResult:
+    """``search()`` again while its answer chatters only at positions the search did not check
+    (the inner loop checks chatter at the active positions, the answer at every position
+    that cuts, :mod:`clampopt.checks.chatter_check`): the failing positions have joined the
+    active set, so the next search sees them. At most :data:`CHATTER_ROUNDS` searches."""
+    before = set(evaluator.chatter.active)
+    res = search()
+    for _ in range(CHATTER_ROUNDS - 1):
+        m = res.margins
+        failing = set() if m.chatter is None else {int(p) for p in m.chatter.failing}
+        if m.limiting_check != "chatter" or not failing or failing & before:  # the search saw it fail
+            return res
+        before = set(evaluator.chatter.active)
+        if progress:
+            progress(f"chatter at positions {sorted(failing)} outside the search's checks: searching again")
+        res = search()
+    return res
