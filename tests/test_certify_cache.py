@@ -18,6 +18,7 @@ def test_new_active_position_invalidates_cached_holds():
         return not (p == 2 and f[0] < 10.0)
 
     oracle._one = one
+    oracle.chatter_holds = lambda f, full=False: None  # chatter not deciding here (analysis.chatter: report)
     oracle.order = [0]
     assert oracle.check(np.array([5.0])) == (True, None)  # the active set {0} holds
     oracle._fail(2)  # a confirmation found position 2 failing

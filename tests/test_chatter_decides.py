@@ -152,7 +152,6 @@ def _speed_case(pocket, rpm):
     return modified(pocket, {"cutting": {"spindle_speed_rpm": rpm, "feed_rate_mm_per_s": 100.0 * rpm / 2500.0}})
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("rpm", [3000, 11500, 15000])  # low speed; between two lobes; on the flank of the big lobe
 def test_regenerative_arbiter_onset_matches_the_full_discretisation(pocket, rpm):
     """The onset of growth in the regenerative arbiter lies within 2 % of the critical depth of
@@ -228,11 +227,16 @@ def test_a_cut_that_chatters_for_every_clamp_force_gets_depth_and_speed_advice(t
 
 
 def _fixture_chatter_case(pocket):
-    """A stiff spindle (5e9 N/m) at 3500 rpm, 20 mm deep: the fixture modes on their Hertz
-    contacts decide chatter, and stiffer (more preloaded) contacts cure it."""
+    """A stiff spindle (5e9 N/m) at 3500 rpm (tooth frequency 233 Hz, the fixture's lowest
+    mode near 206 Hz), 20 mm deep: the fixture modes on their Hertz contacts decide chatter,
+    and stiffer (more preloaded) contacts cure it (rho 1.26 at 1000 N a clamp, 0.92 at 8000 N).
+    A fine finishing cut (0.02 mm a tooth, no edge forces) keeps the contact checks from
+    needing more force than chatter does."""
     return modified(pocket, {"spindle": {"x": {"stiffness_n_per_m": 5e9}, "y": {"stiffness_n_per_m": 5e9}},
-                             "cutting": {"axial_depth_mm": 20, "spindle_speed_rpm": 3500, "feed_rate_mm_per_s": 140},
-                             "tool_path": {"depth_per_level_mm": 20}})
+                             "cutting": {"axial_depth_mm": 20, "spindle_speed_rpm": 3500, "feed_rate_mm_per_s": 4.66},
+                             "tool_path": {"depth_per_level_mm": 20},
+                             "cutting_coefficients": {"tangential_edge_n_per_mm": 0, "radial_edge_n_per_mm": 0,
+                                                      "axial_edge_n_per_mm": 0}})
 
 
 @pytest.mark.slow
@@ -247,6 +251,7 @@ def test_clamp_forces_decide_chatter(pocket, criterion):
     assert decided.stable and decided.margins.chatter_stable
     assert ignored.stable and ignored.margins.chatter_stable is False  # reported, not deciding
     assert decided.norm_n > 1.05 * ignored.norm_n
+    assert decided.margins.chatter_spectral_radius > 0.99  # chatter is what decides
 
 
 def test_chatter_report_option_is_said_first(tmp_path, pocket_dict, capsys):

@@ -207,7 +207,7 @@ def test_steps_and_constant_hold_at_every_pass_by_the_stability_command(tmp_path
 
 @pytest.mark.parametrize("criterion,forces,expected", [("liftoff-restraint", [2038, 9587], True),
                                                        ("liftoff-restraint", [6830, 4330], False),
-                                                       ("nonlinear", [7685, 15161], True),
+                                                       ("nonlinear", [7845, 15161], True),
                                                        ("nonlinear", [6830, 4330], False)])
 def test_holds_is_the_stability_verdict(fast_case, criterion, forces, expected):
     """The schedule's yes/no check equals the ``stability`` command's verdict (pass 1: the

@@ -97,7 +97,7 @@ def test_verdict_from_checks():
     base = dict(names=names, liftoff_m=np.array([-1e-6, -1e-6]), liftoff_ratio=np.array([0.5, 0.9]),
                 liftoff_ratio_along_pass=np.array([[0.5, 0.2], [0.1, 0.9]]), slip_ratio=np.array([1.5, 0.2]),
                 slip_ratio_along_pass=np.array([[1.5, 0.2], [0.1, 0.1]]), restraint_load_factor=2.0,
-                static_lifted=np.zeros(2, bool))
+                static_lifted=np.zeros(2, bool), chatter_spectral_radius=0.5, chatter_stable=True)
     lr, paper = get_criterion("liftoff-restraint"), get_criterion("paper")
     v = lr.verdict(Checks(**base))
     assert v.stable and (v.limiting_check, v.limiting_contact) == ("lift-off", "B") and v.utilization == 0.9
@@ -109,8 +109,9 @@ def test_verdict_from_checks():
     assert not v.stable and v.limiting_check == "restraint" and v.violation == pytest.approx(0.25)
     v = lr.verdict(Checks(**{**base, "static_lifted": np.array([False, True])}))
     assert not v.stable and (v.limiting_check, v.limiting_contact) == ("static lift-off", "B")
-    v = lr.verdict(Checks(**base, chatter_spectral_radius=1.1, chatter_stable=False))
+    v = lr.verdict(Checks(**{**base, "chatter_spectral_radius": 1.1, "chatter_stable": False}))
     assert not v.stable and v.limiting_check == "chatter" and v.violation == pytest.approx(0.1)
+    assert not lr.verdict(Checks(**{**base, "chatter_stable": None})).stable  # chatter not evaluated
 
 
 def test_improved_by_class_or_relative_objective():
@@ -131,7 +132,7 @@ def test_a_new_criterion_is_one_class():
     checks = Checks(names=("A",), liftoff_m=np.array([-1.0]), liftoff_ratio=np.array([0.5]),
                     liftoff_ratio_along_pass=np.array([[0.5]]), slip_ratio=np.array([np.nan]),
                     slip_ratio_along_pass=np.zeros((1, 1)), restraint_load_factor=np.nan,
-                    static_lifted=np.zeros(1, bool))
+                    static_lifted=np.zeros(1, bool), chatter_spectral_radius=0.5, chatter_stable=True)
     assert LiftoffOnly().verdict(checks).stable
 
 

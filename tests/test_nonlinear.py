@@ -146,7 +146,9 @@ def test_small_vibration_without_slip_matches_the_linear_steady_state(pocket, fi
     scale = 0.01
     errors = {}
     for model in ("elastic", "preload", "secant", "incremental"):
-        r = simulate_nonlinear(pocket, setup, 0, PAPER, load_scale=scale, static=sol, tangential_model=model)
+        # the kinematic drive, as the linear steady state (the regenerative one is tested in test_chatter_decides)
+        r = simulate_nonlinear(pocket, setup, 0, PAPER, load_scale=scale, static=sol, tangential_model=model,
+                               regenerative=False)
         assert np.all(r.slip_per_revolution_history_m == 0.0) and r.separation_events_total.sum() == 0
         if model == "incremental":
             # the hypo-elastic rate form ratchets without any slip (why it is not the default)

@@ -319,7 +319,8 @@ def _build_result(case: Case, setup: PassSetup, p_idx: int, clamp_forces_n: np.n
     hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q = histories[:7]
     after = slice(transient_revolutions, revolutions)
     n_after = revolutions - transient_revolutions
-    dq = (mean_q[-1] - mean_q[-1 - drift_window]) / drift_window
+    window = min(drift_window, len(mean_q) - 1)
+    dq = (mean_q[-1] - mean_q[-1 - window]) / max(window, 1)
     arms = fx.positions_m - setup.masses[p_idx].center_of_mass_m
     contact_drift = np.linalg.norm(dq[:3] + np.cross(dq[3:], arms), axis=1)
     return NonlinearResult(
@@ -393,7 +394,8 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                        transient_revolutions: int | None = None, drift_window: int | None = None,
                        dt_factor: float = 0.1, check_convergence: bool = False,
                        static: StaticSolution | None = None,
-                       steps_per_revolution: int | None = None, regenerative: bool = True) -> NonlinearResult:
+                       steps_per_revolution: int | None = None, regenerative: bool = True,
+                       stop_at_failure: bool = False) -> NonlinearResult:
     """Nonlinear time-domain check (docs/model.md Section 7, check 4) at one sampled tool position.
 
     ``revolutions``: default ``case.analysis.revolutions``. ``steps_per_tooth_or_dt``:
@@ -409,7 +411,10 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     ``check_convergence``: repeat at half the step and store the changes in
     ``result.convergence``. ``regenerative`` (default): the spindle–tool modes and the
     regenerative chip (:mod:`clampopt.checks.regeneration`); False (or a ``constant_load``):
-    the kinematic drive of a chatter-free cut. See the module docstring for the model."""
+    the kinematic drive of a chatter-free cut. ``stop_at_failure``: stop at the end of the
+    first revolution after the transient in which a contact separates (the verdict is
+    decided; the result then covers the revolutions computed: the search's oracle). See the
+    module docstring for the model."""
     p_idx, mode = _check_options(setup, position_index, clamp_model, tangential_model, damping_model)
     fc = np.asarray(clamp_forces_n, float).ravel()
     n_rev, transient_revolutions, drift_window = _revolution_windows(case, revolutions, ramp_revolutions,
@@ -438,8 +443,10 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     rg = regen_system(case, setup, p_idx, spr, dt, load_scale) if regen_on else None
     histories = integrate_contact_nonlinear(
         NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force),
-        NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt)),
+        NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt),
+                          int(transient_revolutions) if stop_at_failure else -1),
         cp, state0, p0, rg)
+    n_rev = histories[2].shape[0]  # fewer when stopped at a failure
     result = _build_result(case, setup, p_idx, fc, static, histories, clamp_model=clamp_model,
                            tangential_model=tangential_model, damping_model=damping_model, dt_s=dt,
                            steps_per_rev=spr, revolutions=n_rev, ramp_revolutions=ramp_revolutions,

@@ -29,7 +29,10 @@ in a cut that does not chatter, the decay of the slowest free vibration, ``rho^(
 Its per-revolution maxima ``E_k`` after the entry transient give the growth factor per tooth
 period ``g = exp(s / N)``, ``s`` the least-squares slope of ``ln E_k`` over the second half
 of the simulated revolutions (at least three). The time history chatters when ``g`` exceeds
-``1 + GROWTH_TOLERANCE`` or when a tooth is thrown out of the cut after the transient.
+``1 + GROWTH_TOLERANCE``, or when teeth are still thrown out of the cut in the last revolution
+while the defect no longer decays (``g >= 1 - GROWTH_TOLERANCE``: the limit cycle). A decaying
+entry transient may throw teeth out of a fine cut (feed per tooth of a few micrometres) for a
+few revolutions: that is not chatter.
 """
 
 from __future__ import annotations
@@ -120,9 +123,15 @@ class Regeneration:
         return bool(np.isfinite(self.growth_per_tooth) and self.growth_per_tooth > 1.0 + GROWTH_TOLERANCE)
 
     @property
+    def decaying(self) -> bool:
+        return bool(not np.isfinite(self.growth_per_tooth) or self.growth_per_tooth < 1.0 - GROWTH_TOLERANCE)
+
+    @property
     def chatters(self) -> bool:
-        """The time history chatters: the vibration grows, or teeth leave the cut."""
-        return self.growing or self.teeth_out_of_cut > 0
+        """The time history chatters: the vibration grows, or it has stopped decaying with teeth
+        still thrown out of the cut in the last revolution (a limit cycle). Teeth that the
+        decaying entry transient throws out (a small feed per tooth) are not chatter."""
+        return self.growing or (int(self.out_of_cut_per_rev[-1]) > 0 and not self.decaying)
 
 
 def growth_per_tooth(defect_per_rev_m, transient_revolutions: int, flutes: int, floor_m: float) -> float:

@@ -7,10 +7,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 
 from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, OutOpt, fail, library_errors, load,
                                   named_forces, writing)
+from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
 from clampopt.runs.optimize import parse_pass_range
 from clampopt.io import results
 from clampopt.runs.schedule import (MissingPassesError, MixedInputsError, compact_ranges, default_steps, ranges_text,
@@ -56,6 +58,14 @@ def schedule(config: Path = ConfigArg,
                                       lambda text: typer.echo(text, err=True))
     elif n_steps > 0:
         typer.echo(f"no step schedule: {int((~run.stable).sum())} passes have no stable answer", err=True)
+    chatter = [r["pass_index"] for r in run.rows if r["limiting_check"] in ("chatter", "nonlinear chatter")
+               and not r["stable"]]
+    if chatter:
+        typer.secho(f"{len(chatter)} passes chatter for every clamp force within the bounds (unstable): pass "
+                    f"{ranges_text(chatter)}; their optimize.h5 (/optimize/chatter_limit) give the chatter-free "
+                    "depth and spindle speeds", err=True, fg="red")
+    if not case.analysis.chatter_decides:
+        typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
     with writing(path):
         run.write(path)
         if not no_plots:
@@ -64,6 +74,10 @@ def schedule(config: Path = ConfigArg,
         typer.echo(f"level {lv:2d}: mean clamp forces " + named_forces(case.fixture.clamp_names, mean_n))
     if run.steps is not None:
         print_shop_floor(run)
+    rho = np.array([r.get("chatter_spectral_radius", np.nan) for r in run.rows], float)
+    if np.any(np.isfinite(rho)):
+        typer.echo(f"chatter at the answers: largest spectral radius {np.nanmax(rho):.3f} (margin "
+                   f"{1 - np.nanmax(rho):.3f}, pass {run.rows[int(np.nanargmax(rho))]['pass_index']})")
     typer.echo(f"{run.stable.sum()} of {len(run.rows)} passes stable; wrote {path}"
                + (f" and {path.with_suffix('.csv')}" if run.steps is not None else ""))
 

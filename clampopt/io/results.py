@@ -396,6 +396,10 @@ def write_schedule(path, case, rows, run=None) -> None:
         put(g, "limiting_contact", [r["limiting_contact"] for r in rows], "")
         put(g, "limiting_check", [r["limiting_check"] for r in rows], "")
         put(g, "evaluations", [r["evaluations"] for r in rows], "1")
+        put(g, "chatter_spectral_radius", [r.get("chatter_spectral_radius", np.nan) for r in rows], "1",
+            "largest monodromy spectral radius at each pass's answer (>= 1: chatters; nan: not evaluated)")
+        put(g, "chatter_depth_ratio", [r.get("chatter_depth_ratio", np.nan) for r in rows], "1",
+            "a_p / a_lim at each pass's answer (the chatter margin in depth)")
         put(g, "clamp_names", list(case.fixture.clamp_names), "")
         put(g, "method", rows[0]["method"] if rows else "", "")
         put(g, "criterion", rows[0]["criterion"] if rows else "", "", "criterion of the first pass")
@@ -465,7 +469,7 @@ def write_schedule_csv(path, run) -> Path:
     names = list(fx.clamp_names)
     pressure = fx.has_piston_area
     head = (["pass", "level"] + [f"{n}_answer_n" for n in names] + [f"{n}_step_n" for n in names]
-            + [f"{n}_constant_n" for n in names] + ["step", "step_verified"])
+            + [f"{n}_constant_n" for n in names] + ["step", "step_verified", "chatter_rho", "chatter_depth_ratio"])
     if pressure:
         head += [f"{n}_step_bar" for n in names] + [f"{n}_constant_bar" for n in names]
     step_f = run.step_forces_n()
@@ -479,7 +483,8 @@ def write_schedule_csv(path, run) -> Path:
     for i, r in enumerate(run.rows):
         vals = ([str(r["pass_index"]), str(r["level"])] + [f"{v:.0f}" for v in r["clamp_forces_n"]]
                 + [f"{v:.0f}" for v in step_f[i]] + [f"{v:.0f}" for v in const]
-                + [str(step_no[i]), str(bool(step_ok[i]))])
+                + [str(step_no[i]), str(bool(step_ok[i])), f"{r.get('chatter_spectral_radius', np.nan):.4f}",
+                   f"{r.get('chatter_depth_ratio', np.nan):.3f}"])
         if pressure:
             vals += ([f"{v:.1f}" for v in fx.supply_pressure_bar(step_f[i])]
                      + [f"{v:.1f}" for v in fx.supply_pressure_bar(const)])
@@ -504,6 +509,10 @@ def read_pass_summary(path) -> dict:
             "evaluations": int(o["evaluations"][()]),
             "limiting_contact": s["limiting_contact"][()].decode(),
             "limiting_check": s["limiting_check"][()].decode(),
+            "chatter_spectral_radius": float(s["chatter_spectral_radius"][()]) if "chatter_spectral_radius" in s
+            else float("nan"),
+            "chatter_depth_ratio": float(o["chatter_limit/depth_ratio"][()]) if "chatter_limit/depth_ratio" in o
+            else float("nan"),
             **{key: o[key][()] for key in ("clamp_lower_bound_n", "clamp_upper_bound_n") if key in o},
         }
 

@@ -107,7 +107,7 @@ def tool_force_reference(tool: ToolParams, phi1_rad, regen_m=None) -> np.ndarray
         s, c = np.sin(phi), np.cos(phi)
         h_kin = tool.feed_per_tooth_m * s + tool.runout_step_m
         h = h_kin if regen_m is None else h_kin + regen_m[:, 0:1] * s + regen_m[:, 1:2] * c
-        engaged &= ~((h <= 0.0) & (h_kin > OUT_OF_CUT_CHIP * tool.feed_per_tooth_m))  # thrown out of the cut
+        engaged = engaged & ~((h <= 0.0) & (h_kin > OUT_OF_CUT_CHIP * tool.feed_per_tooth_m))  # thrown out of the cut
         h = np.where(engaged, np.maximum(h, 0.0), 0.0)
         ft = np.where(engaged, tool.k_tc * dz * h + tool.k_te * dz, 0.0)
         fr = np.where(engaged, tool.k_rc * dz * h + tool.k_re * dz, 0.0)

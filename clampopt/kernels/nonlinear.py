@@ -84,6 +84,7 @@ class NonlinearStepping(NamedTuple):
     ramp_steps: int  # linear load ramp, 0 = none
     decimate: int  # history every ``decimate`` steps
     dt_s: float
+    stop_after_rev: int = -1  # >= 0: stop at the end of the first revolution from this one with a separation
 
 
 class RegenSystem(NamedTuple):
@@ -201,9 +202,18 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
     decimated) and per-revolution statistics (min and max P, slip, separation events,
     mean position). ``regen`` (:class:`RegenSystem`): the regenerative cut instead of the
     kinematic drive table; then also (:func:`_integrate` outputs 8-12) the per-revolution
-    regeneration statistics and the decimated relative displacement and tool force."""
+    regeneration statistics and the decimated relative displacement and tool force.
+    ``stepping.stop_after_rev >= 0``: the run stops at the end of the first revolution from
+    that one in which a contact separates (the verdict is decided); the outputs then cover
+    the revolutions computed."""
     out = _integrate(sys, stepping, cp, state0, p_init, no_regeneration() if regen is None else regen)
-    return out if regen is not None and regen.active else out[:7]
+    n_done = int(out[12])
+    if n_done < stepping.n_steps:  # stopped early: the revolutions and history samples computed
+        n_rev = (n_done + stepping.steps_per_rev - 1) // stepping.steps_per_rev
+        n_hist = (n_done + stepping.decimate - 1) // stepping.decimate
+        out = tuple(a[:n_hist] for a in out[:2]) + tuple(a[:n_rev] for a in out[2:10]) + tuple(
+            a[:n_hist] for a in out[10:12]) + (n_done,)
+    return out[:12] if regen is not None and regen.active else out[:7]
 
 
 @njit(cache=True)
@@ -257,6 +267,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     out_of_cut = np.zeros(n_rev, np.int64)
     hist_r = np.zeros((n_hist if rg.active else 0, 2))
     hist_f = np.zeros((n_hist if rg.active else 0, 3))
+    n_done = n_steps
     for n in range(n_steps):
         # local contact displacements d = W^T q
         for k in range(n3):
@@ -357,12 +368,21 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             q[a] += dt * vn[a]
         for m in range(n_m):
             xt[m] += dt * vt[m]
+        if stepping.stop_after_rev >= 0 and r >= stepping.stop_after_rev and (n + 1) % steps_per_rev == 0:
+            separated = False
+            for i in range(n_c):
+                if sep_rev[r, i] > 0 or min_p[r, i] <= 0.0:
+                    separated = True
+            if separated:
+                n_done = n + 1
+                break
     for r in range(n_rev):
-        count = min(steps_per_rev, n_steps - r * steps_per_rev)
-        for a in range(n_dof):
-            mean_q[r, a] /= count
+        count = min(steps_per_rev, n_done - r * steps_per_rev)
+        if count > 0:
+            for a in range(n_dof):
+                mean_q[r, a] /= count
     return (hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q, tooth_defect, rev_defect, out_of_cut,
-            hist_r, hist_f)
+            hist_r, hist_f, n_done)
 
 
 # --------------------------------------------------------------------------- references

@@ -103,8 +103,12 @@ def verdict_text(margins) -> str:
     """'STABLE (nonlinear criterion); limiting: nonlinear separation margin at L2, utilisation
     0.999': the verdict in words, for tables and plot titles."""
     word = "STABLE" if margins.stable else "UNSTABLE"
-    return (f"{word} ({margins.criterion} criterion); limiting: "
+    text = (f"{word} ({margins.criterion} criterion); limiting: "
             f"{limiting_text(margins.limiting_check, margins.limiting_contact)}, utilisation {margins.utilization:.3f}")
+    rho = getattr(margins, "chatter_spectral_radius", float("nan"))
+    if getattr(margins, "chatter_stable", None) is not None and margins.limiting_check != "chatter":
+        text += f"; chatter rho {rho:.3f}" + ("" if getattr(margins, "chatter_decides", True) else " (not deciding)")
+    return text
 
 
 def headline(case: Case, pass_index: int | None, what: str, clamp_forces_n=None, criterion: str | None = None) -> str:

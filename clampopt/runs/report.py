@@ -262,6 +262,7 @@ class _Builder:
             kinds = [k.decode() if isinstance(k, bytes) else k for k in f["contacts/kind"][()]]
             self.clamp_names = [n for n, k in zip(self.names, kinds) if k == "clamp"]
             config_text = str(a.get("config_yaml", ""))
+            warning = str(a.get("warning", ""))
             meta = [("configuration", str(a.get("config_source", ""))),
                     ("configuration SHA-256 (text)", str(a.get("config_sha256", ""))),
                     ("input configuration SHA-256 (content)", str(a.get("input_config_sha256", "—") or "—")),
@@ -276,6 +277,9 @@ class _Builder:
                                                           f["contacts/normal"][()], f["contacts/yield_force_n"][()],
                                                           f["contacts/friction_coefficient"][()])]
         self.stem = study_dir.name
+        if warning:  # analysis.chatter: report: said before anything else
+            self.parts.append(f'<div class="warn" data-key="chatter-off"><b>Warning:</b> {html.escape(warning)}</div>')
+            self.warn.append(warning)
         self.parts.append(f"<h1>Clamping-force study: {html.escape(self.stem)}</h1>"
                           f"<p>Minimum clamp forces that keep the workpiece on its locators, pass by pass "
                           f"(clampopt; model in docs/model.md). Written from the HDF5 result files in "
@@ -378,15 +382,19 @@ class _Builder:
                          if cert is not None and "below_scale" in cert and int(cert["below_fails_at"][()]) >= 0
                          else "—")
                 rho = float(st["chatter_spectral_radius"][()]) if "chatter_spectral_radius" in st else float("nan")
+                lim = o.get("chatter_limit")
+                ratio = float(lim["depth_ratio"][()]) if lim is not None else float("nan")
+                advice = _s(lim["advice"]) if lim is not None and not stable else ""
                 yu = _a(o["yield_utilization"]) if "yield_utilization" in o else _a(st["yield_utilization"])
                 lifted = [n for n, b in zip(self.names, _a(st["static_lifted"]).astype(bool)) if b]
                 crit = _s(o["criterion"])
             k = pf.pass_index
             rows.append([str(k), _forces(fc), f"{norm:.0f}", "STABLE" if stable else "UNSTABLE", crit,
                          limiting_text(m.limiting_check, m.limiting_contact), f"{m.utilization:.3f}", holds, below,
-                         f"{rho:.3f}" if np.isfinite(rho) else "—", f"{np.nanmax(yu):.1f}"])
+                         f"{rho:.3f}" if np.isfinite(rho) else "not evaluated",
+                         f"{ratio:.2f}" if np.isfinite(ratio) else "—", f"{np.nanmax(yu):.1f}"])
             keys.append([None, f"pass-{k}-forces", f"pass-{k}-norm", f"pass-{k}-verdict", None, None, None,
-                         f"pass-{k}-holds", None, f"pass-{k}-chatter", f"pass-{k}-yield"])
+                         f"pass-{k}-holds", None, f"pass-{k}-chatter", f"pass-{k}-depth-ratio", f"pass-{k}-yield"])
             for key, v in zip(keys[-1], rows[-1]):
                 if key:
                     self.keys[key] = v
@@ -396,16 +404,21 @@ class _Builder:
                                  f"(P/P_y up to {np.nanmax(yu):.1f}, eq. (21)): the spherical tips deform plastically")
             if lifted:
                 self.warn.append(f"pass {k}: zero preload at {', '.join(lifted)} under clamping alone")
-            if not stable:
+            if not stable and m.limiting_check in ("chatter", "nonlinear chatter"):
+                self.warn.append(f"pass {k}: the cut CHATTERS for every clamp force within the bounds (spectral "
+                                 f"radius {rho:.3f}): unstable" + (f"; {advice}" if advice else ""))
+            elif not stable:
                 self.warn.append(f"pass {k}: no stable clamp forces found (least-violating candidate reported)")
         cn = ", ".join(self.clamp_names)
         self.parts.append(
             "<h2>Verdict per pass</h2><p>The answer of each pass, the check and contact that limit it (utilisation "
             "1 = on the limit), the nonlinear certificate (positions where the nonlinear contact simulation holds) "
-            "and its minimality record, the chatter spectral radius at the operating point (below 1: "
-            "chatter-free; the chatter margin is 1 − ρ) and the largest contact yield utilisation P/P_y.</p>" +
+            "and its minimality record, the chatter margin at the answer (ρ, the largest monodromy spectral radius "
+            "over the positions that cut: below 1 chatter-free, the margin is 1 − ρ; a_p/a_lim, the axial depth over "
+            "the largest chatter-free depth at the spindle speed) and the largest contact yield utilisation "
+            "P/P_y.</p>" +
             _table(["pass", f"[{cn}] (N)", "‖F_c‖ (N)", "verdict", "criterion", "limiting", "utilisation",
-                    "nonlinear holds at", "minimality", "chatter ρ", "max P/P_y"], rows, keys))
+                    "nonlinear holds at", "minimality", "chatter ρ", "a_p/a_lim", "max P/P_y"], rows, keys))
 
     def pass_figures(self, pf: PassFiles) -> None:
         k = pf.pass_index

@@ -35,16 +35,23 @@ class NonlinearOracle:
     this pass, after them otherwise."""
 
     def __init__(self, case: Case, setup: PassSetup, **nonlinear_kwargs):
-        from clampopt.checks.chatter_check import PassChatter
-
         self.case, self.setup = case, setup
         self.kwargs = nonlinear_kwargs
         self.order: list[int] = []  # active positions, most recent failure first
         self.simulations = 0
         self._cache: dict[tuple, tuple[bool, int | None]] = {}
-        self.chatter = PassChatter(case, setup)
+        self._chatter = None
         self.chatter_checks = 0
         self._fails = {"chatter": 0, "nonlinear": 0}
+
+    @property
+    def chatter(self):
+        """The pass's :class:`~clampopt.checks.chatter_check.PassChatter` (active positions)."""
+        if self._chatter is None:
+            from clampopt.checks.chatter_check import PassChatter
+
+            self._chatter = PassChatter(self.case, self.setup)
+        return self._chatter
 
     def chatter_holds(self, clamp_forces_n, full: bool = False):
         """The chatter check at ``F`` (None when ``analysis.chatter: report``): the active
@@ -63,7 +70,7 @@ class NonlinearOracle:
     def _one(self, f: np.ndarray, p: int) -> bool:
         self.simulations += 1
         try:
-            res = simulate_nonlinear(self.case, self.setup, p, f, **self.kwargs)
+            res = simulate_nonlinear(self.case, self.setup, p, f, stop_at_failure=True, **self.kwargs)
         except StaticInfeasibleError:
             return False
         return bool(res.stable) and self.within_yield(res.static_normal_force_n)
