@@ -191,12 +191,36 @@ def bench_nonlinear(case) -> None:
     from clampopt.model.response import pass_setup
 
     setup = pass_setup(case, 1)
-    simulate_nonlinear(case, setup, 0, [6830, 4330])  # JIT warm-up
-    t0 = time.perf_counter()
-    res = simulate_nonlinear(case, setup, 0, [6830, 4330])
-    t_nl = time.perf_counter() - t0
-    print(f"nonlinear contact simulation, one position, {res.revolutions} revolutions "
-          f"({res.revolutions * res.steps_per_revolution} steps of {res.dt_s * 1e6:.1f} us): {t_nl:7.3f} s")
+    for regen in (False, True):
+        simulate_nonlinear(case, setup, 0, [6830, 4330], regenerative=regen)  # JIT warm-up
+        t_nl = median_ms(lambda: simulate_nonlinear(case, setup, 0, [7845, 15161], regenerative=regen), 9) / 1e3
+        res = simulate_nonlinear(case, setup, 0, [7845, 15161], regenerative=regen)
+        print(f"nonlinear contact simulation, one position, {res.revolutions} revolutions "
+              f"({res.revolutions * res.steps_per_revolution} steps of {res.dt_s * 1e6:.1f} us), "
+              f"{'regenerative chip + tool modes' if regen else 'kinematic drive'}: {t_nl:7.3f} s")
+    t_fail = median_ms(lambda: simulate_nonlinear(case, setup, 0, [3000, 3000], stop_at_failure=True), 9) / 1e3
+    print(f"  a failing position, stopped at the first separation after the transient: {t_fail:7.3f} s")
+
+
+def bench_chatter_check(case) -> None:
+    """The deciding chatter check of one candidate (pass 1): the active positions (the search),
+    every position by the norm bound (the certificate), every position by the eigenvalues
+    (the reported margins)."""
+    from clampopt.checks.chatter_advice import dynamics_at, max_depth
+    from clampopt.checks.chatter_check import PassChatter
+    from clampopt.checks.stability import PassEvaluator
+
+    ev = PassEvaluator(case, 1, "liftoff-restraint")
+    f = np.array([7845.0, 15161.0])
+    dyn = dynamics_at(case, ev.setup, f)
+    pc = PassChatter(case, ev.setup)
+    active = median_ms(lambda: pc.check_active(dyn), 30)
+    bound = median_ms(lambda: pc.check(dyn), 10)
+    exact = median_ms(lambda: pc.check(dyn, exact=True), 10)
+    depth = median_ms(lambda: max_depth(pc, dyn), 5)
+    print(f"chatter check of one candidate, pass 1 ({len(pc.positions)} positions that cut, {pc.intervals} intervals): "
+          f"active positions ({len(pc.active)}) {active:.1f} ms; every position, norm bound {bound:.1f} ms, "
+          f"eigenvalues {exact:.1f} ms; chatter-free depth (a_p/a_lim) {depth:.0f} ms")
 
 
 EXTRA_CLAMPS = [("C3", [60, 150, -100]), ("C4", [150, 60, -100]), ("C5", [125, 125, 150]),
@@ -364,6 +388,7 @@ def main() -> None:
     bench_stability_and_optimize(case)
     bench_restraint()
     bench_chatter(case)
+    bench_chatter_check(case)
     bench_nonlinear(case)
     bench_toolpath(case)
     print("(the 480-pass studies: `make bench-study`, about 10 minutes)")

@@ -55,7 +55,7 @@ def test_chatter_check_agrees_with_the_eigenvalues_on_the_example(pocket):
     p = 7
     system = cutting_point_system(pocket, ev.setup, dyn, p)
     rho = monodromy_spectral_radius(system, pocket.cutting.spindle_speed_rpm, ev.setup.axial_depth_m,
-                                    milling_cut(pocket), pocket.analysis.chatter_intervals)
+                                    milling_cut(pocket), pc.intervals)
     assert exact.spectral_radius[list(exact.positions).index(p)] == pytest.approx(rho, rel=1e-12)
 
 

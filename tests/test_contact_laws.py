@@ -200,9 +200,12 @@ def test_mixed_fixture_nonlinear_rest_state(pocket_dict):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("config,pass_,expected", [
-    ("pocket.yaml", "first", [7685.0, 15161.0]),  # the certified optimum at commit 53838d0 (before the seam)
+    # the regenerative arbiter (issue 22) moved the first passes' answers: [7685, 15161] -> [7845, 15161]
+    # (+0.4 % in |F|) and C3 3514 -> 3530 N (+0.2 %): the exact-angle cutting force no longer smears
+    # the tooth-exit jump over one sample (docs/model.md Section 7.5)
+    ("pocket.yaml", "first", [7845.0, 15161.0]),
     ("pocket.yaml", "last", [4453.0, 1000.0]),  # C2 on its 1000 N lower bound (the pass searched on its own)
-    ("pocket-pads.yaml", "first", [2470.0, 2455.0, 3514.0, 1657.0]),  # flat pads, C2 on its actuator minimum
+    ("pocket-pads.yaml", "first", [2470.0, 2455.0, 3530.0, 1657.0]),  # flat pads, C2 on its actuator minimum
 ])
 def test_certified_optimum_of_the_examples(tmp_path, config, pass_, expected):
     """``clampopt optimize`` (certified criterion, rays, each pass searched on its own:

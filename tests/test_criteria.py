@@ -83,7 +83,7 @@ def test_rank_is_lexicographic_without_penalties(pocket, first):
     assert infeasible.criterion == "liftoff-restraint" and infeasible.violation == np.inf
     lifted = replace(m, static_lifted=np.eye(8, dtype=bool)[0])
     unbounded = replace(m, liftoff_ratio=np.where(np.arange(8) == 0, np.inf, m.liftoff_ratio))
-    chatter = replace(m, chatter_stable=False, chatter_spectral_radius=1.2)
+    chatter = replace(m, chatter_stable=False, chatter_spectral_radius=1.2, chatter_decides=True)
     keys = [crit.rank_key(x) for x in (m, unbounded, chatter, lifted, infeasible)]
     assert keys == sorted(keys)
     assert isinstance(keys[0], Rank) and keys[1].unbounded == 1

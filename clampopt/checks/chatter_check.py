@@ -94,6 +94,21 @@ class ChatterVerdict:
         return self.positions[self.spectral_radius >= 1.0]
 
 
+def resolving_intervals(case, configured: int) -> int:
+    """The intervals a tooth period of the deciding check: the configured ones, raised where
+    they would give fewer than :data:`~clampopt.checks.chatter.RESOLVED_INTERVALS_PER_PERIOD`
+    a period of the fastest spindle–tool mode at the spindle speed (below that the
+    discretisation loses the lobes: 51 % off near 1000 rpm on the example at 40 intervals),
+    at most 400. The fixture modes are slower than the tool's in the examples; a faster one is
+    covered by the lobe note of ``simulate --lobes``."""
+    from clampopt.checks.chatter import RESOLVED_INTERVALS_PER_PERIOD
+
+    f_max = max((ax.natural_frequency_hz for ax in case.spindle), default=0.0)
+    tooth_period_s = 60.0 / (case.cutting.flutes * case.cutting.spindle_speed_rpm)
+    need = int(np.ceil(RESOLVED_INTERVALS_PER_PERIOD * f_max * tooth_period_s))
+    return int(min(max(int(configured), need), 400))
+
+
 class PassChatter:
     """Chatter of the candidates of one pass (module docstring): the positions that cut,
     their cut (immersion, depth), the active positions of the search."""
@@ -103,8 +118,8 @@ class PassChatter:
         an = case.analysis
         self.method_name = CHATTER_METHODS.canonical(an.chatter_method)
         self.method = chatter_method(self.method_name)
-        self.intervals = an.chatter_intervals
         self.rpm = case.cutting.spindle_speed_rpm
+        self.intervals = resolving_intervals(case, an.chatter_intervals)
         stripes = case.tool_path.source == "stripes"
         cut0 = milling_cut(case)
         self.cuts: dict[int, tuple] = {}

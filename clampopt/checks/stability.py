@@ -120,10 +120,18 @@ class PassEvaluator:
 
     ``criterion``: a registered name, an alias or a :class:`~clampopt.checks.criteria.Criterion`
     (default: the case's ``analysis.criterion``). ``evaluator.criterion`` is its registered
-    name, ``evaluator.rule`` the criterion object."""
+    name, ``evaluator.rule`` the criterion object.
+
+    Chatter is a lazy constraint of the search (:func:`clampopt.study.optimize.with_chatter_rounds`):
+    while ``chatter_in_search`` is False the inner loop (``all_checks`` False) leaves it out,
+    and the full evaluation of the answer decides by it. A minimum of the problem without the
+    chatter constraint that is chatter-free is the minimum with it (the constraint only removes
+    candidates); only when the answer chatters does the search run again with chatter in the
+    inner loop. ``screen``: the certified search's screen, whose optimum is only a starting
+    direction (the certified search decides chatter itself): never escalated."""
 
     def __init__(self, case: Case, pass_index: int, criterion: "str | Criterion | None" = None,
-                 quasi_static: bool = False, setup: PassSetup | None = None):
+                 quasi_static: bool = False, setup: PassSetup | None = None, screen: bool = False):
         self.case = case
         self.pass_index = pass_index
         rule = get_criterion(criterion or case.analysis.criterion)
@@ -159,6 +167,8 @@ class PassEvaluator:
         self._to_origin = to_origin
         self.evaluations = 0
         self._chatter = None
+        self.chatter_in_search = False
+        self.screen = screen
 
     @property
     def chatter(self):
@@ -252,6 +262,8 @@ class PassEvaluator:
         verdict_c = None
         if all_checks:  # every position that cuts, eigenvalues
             verdict_c = self.chatter.check(r.dyn, exact=True)
+        elif not self.chatter_in_search:
+            decides = False  # the screen's inner loop: the certified search decides chatter
         elif decides and self.rule.verdict(checks).stable:  # last, and only where the rest holds
             verdict_c = self.chatter.check_active(r.dyn)
         chatter_rho = float("nan") if verdict_c is None else verdict_c.max_spectral_radius

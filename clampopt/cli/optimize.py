@@ -174,9 +174,14 @@ def print_optimum(run: OptimizeRun) -> None:
         c = run.certified
         below = (f"; {c.below_scale:g} x the answer fails at position {c.below_fails_at}"
                  if c.below_fails_at >= 0 else "")
-        typer.echo(f"certified: the nonlinear contact check holds at {int(run.check.stable_at.sum())} of "
-                   f"{len(run.check.stable_at)} sampled positions{below}; {c.simulations} integrations, "
-                   f"{c.wall_time_s:.1f} s")
+        if run.check is not None and len(run.check.positions) < run.setup.n_positions:  # chatter decided first
+            typer.echo(f"not certified: the cut chatters at {len(run.check.positions)} of {run.setup.n_positions} "
+                       f"sampled positions (integrated there only); {c.simulations} integrations, {c.wall_time_s:.1f} s")
+        elif run.check is not None:
+            word = "certified" if run.result.stable else "not certified"
+            typer.echo(f"{word}: the nonlinear contact check holds at {int(run.check.stable_at.sum())} of "
+                       f"{len(run.check.stable_at)} sampled positions{below}; {c.simulations} integrations, "
+                       f"{c.wall_time_s:.1f} s")
     if not case.analysis.chatter_decides:
         typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
     if m.chatter_stable is not None:

@@ -287,7 +287,7 @@ def crit_nonlinear():
 def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress, start=None) -> OptimizeRun:
     from clampopt.study.certify import NonlinearOracle
 
-    ev = PassEvaluator(case, k, crit.screen)
+    ev = PassEvaluator(case, k, crit.screen, screen=True)  # the certified search decides chatter
     s = o.settings
     lower, upper = case.fixture.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)
     oracle = NonlinearOracle(case, ev.setup)

@@ -224,24 +224,34 @@ def optimize(evaluator: PassEvaluator, settings: Settings, method: str | None = 
 
 
 CHATTER_ROUNDS = 4
-"""Searches at most per pass when the answer chatters at a position outside the active set."""
+"""Searches at most per pass: without chatter in the inner loop, then with it (and again while
+the answer chatters only at positions the search did not check)."""
 
 
 def with_chatter_rounds(evaluator: PassEvaluator, search: Callable[[], OptimizeResult],
                         progress: Progress | None = None) -> OptimizeResult:
-    """``search()`` again while its answer chatters only at positions the search did not check
-    (the inner loop checks chatter at the active positions, the answer at every position
-    that cuts, :mod:`clampopt.checks.chatter_check`): the failing positions have joined the
-    active set, so the next search sees them. At most :data:`CHATTER_ROUNDS` searches."""
-    before = set(evaluator.chatter.active)
+    """Chatter as a lazy constraint (docs/model.md Section 7, check 5): ``search()`` without
+    chatter in the inner loop first; its answer is evaluated with every check, chatter at every
+    position that cuts. A chatter-free answer is the answer (the constraint only removes
+    candidates, and it holds at the minimum found without it). An answer that chatters makes
+    the search run again with chatter in the inner loop at the active positions (the failing
+    ones have joined them), and again while the answer chatters only at positions the search
+    did not check. At most :data:`CHATTER_ROUNDS` searches. A screen is never escalated."""
     res = search()
+    if getattr(evaluator, "screen", False) or not evaluator.case.analysis.chatter_decides:
+        return res
+    before: set = set()
     for _ in range(CHATTER_ROUNDS - 1):
         m = res.margins
         failing = set() if m.chatter is None else {int(p) for p in m.chatter.failing}
-        if m.limiting_check != "chatter" or not failing or failing & before:  # the search saw it fail
+        if m.limiting_check != "chatter" or not failing:
             return res
-        before = set(evaluator.chatter.active)
+        if evaluator.chatter_in_search and failing & before:  # the search saw it fail: nothing cures it
+            return res
         if progress:
-            progress(f"chatter at positions {sorted(failing)} outside the search's checks: searching again")
+            progress(f"the answer chatters at positions {sorted(failing)}: searching again with chatter deciding "
+                     "in the search")
+        evaluator.chatter_in_search = True
+        before = set(evaluator.chatter.active)
         res = search()
     return res

@@ -29,9 +29,10 @@ class NonlinearOracle:
     ``check(F, full=False)`` integrates the active positions (most recent failure first) and
     stops at the first failure; ``full=True`` integrates every position in the same order,
     also stopping at the first failure. Chatter decides as well (``analysis.chatter:
-    decide``, :mod:`clampopt.checks.chatter_check`): the spectral radius at the chatter
-    check's active positions (every position that cuts with ``full`` and in ``confirm``),
-    evaluated before the integrations once chatter has failed more often than they have in
+    decide``, :mod:`clampopt.checks.chatter_check`), as a lazy constraint: ``full`` checks and
+    ``confirm`` always evaluate it (every position that cuts); the search's checks only once a
+    confirmation has found chatter (``chatter_in_search``), at the chatter check's active
+    positions, before the integrations once chatter has failed more often than they have in
     this pass, after them otherwise."""
 
     def __init__(self, case: Case, setup: PassSetup, **nonlinear_kwargs):
@@ -41,6 +42,7 @@ class NonlinearOracle:
         self.simulations = 0
         self._cache: dict[tuple, tuple[bool, int | None]] = {}
         self._chatter = None
+        self.chatter_in_search = False
         self.chatter_checks = 0
         self._fails = {"chatter": 0, "nonlinear": 0}
 
@@ -103,7 +105,8 @@ class NonlinearOracle:
         rest = [p for p in range(self.setup.n_positions) if p not in self.order]
         positions = self.order + rest if (full or not self.order) else list(self.order)
         out: tuple[bool, int | None] = (True, None)
-        chatter_first = self._fails["chatter"] > self._fails["nonlinear"]
+        with_chatter = full or self.chatter_in_search
+        chatter_first = with_chatter and self._fails["chatter"] > self._fails["nonlinear"]
         try:
             if chatter_first:
                 self._chatter_or_raise(f, full)
@@ -113,7 +116,7 @@ class NonlinearOracle:
                     self._fails["nonlinear"] += 1
                     out = (False, p)
                     break
-            if out[0] and not chatter_first:
+            if out[0] and with_chatter and not chatter_first:
                 self._chatter_or_raise(f, full)
         except _Chatters as exc:
             out = (False, exc.position)
@@ -134,22 +137,27 @@ class NonlinearOracle:
     def confirm(self, clamp_forces_n) -> NonlinearPassResult:
         """The full nonlinear check at every sampled position (the certificate); under
         ``contact_yield: enforce`` a position whose static preload exceeds a yield limit fails,
-        and so does one that chatters (spectral radius, every position that cuts)."""
-        self.simulations += self.setup.n_positions
-        res = simulate_pass_nonlinear(self.case, self.setup, clamp_forces_n, **self.kwargs)
-        yield_ok = np.array([self.within_yield(r.static_normal_force_n) for r in res.results])
-        if not yield_ok.all():
-            res = replace(res, stable_at=res.stable_at & yield_ok)
+        and so does one that chatters (spectral radius, every position that cuts). The
+        chatter check runs first: where it fails the verdict is decided, and only the
+        positions that chatter are integrated (their regenerative histories are the record)."""
         try:
             ch = self.chatter_holds(clamp_forces_n, full=True)
         except StaticInfeasibleError:
             ch = None
-        if ch is not None and not ch.stable:
-            ok = np.ones(len(res.positions), bool)
-            ok[np.isin(res.positions, ch.failing)] = False
-            res = replace(res, stable_at=res.stable_at & ok)
-        for p in np.flatnonzero(~res.stable_at)[::-1]:
-            self._fail(int(p))
+        chatters = ch is not None and not ch.stable
+        res = simulate_pass_nonlinear(self.case, self.setup, clamp_forces_n,
+                                      positions=ch.failing if chatters else None, **self.kwargs)
+        self.simulations += len(res.positions)
+        yield_ok = np.array([self.within_yield(r.static_normal_force_n) for r in res.results])
+        if not yield_ok.all():
+            res = replace(res, stable_at=res.stable_at & yield_ok)
+        if chatters:
+            res = replace(res, stable_at=res.stable_at & ~np.isin(res.positions, ch.failing))
+            if not self.chatter_in_search:  # the lazy constraint is needed: the search's checks include it now
+                self.chatter_in_search = True
+                self._cache.clear()
+        for i in np.flatnonzero(~res.stable_at)[::-1]:
+            self._fail(int(res.positions[i]))
         return res
 
 
