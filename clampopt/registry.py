@@ -101,3 +101,7 @@ OPTIMIZERS: Registry = Registry("optimiser method", ("clampopt.study.optimize", 
 WORKPIECE_MODELS: Registry = Registry("workpiece model", ("clampopt.model.workpiece_models",))
 CONTACT_LAWS: Registry = Registry("contact law", ("clampopt.model.contact_laws",))
 CHATTER_METHODS: Registry = Registry("chatter method", ("clampopt.checks.chatter",))
+#: the tool-path sources, by ``case.tool_path.source``: ``sample(case, pass_index, spacing_m) -> PassSamples``.
+#: The one seam between the model, which reads :class:`clampopt.toolpath.source.PassSamples`, and the sources
+#: above it (the stripe generator, G-code): the model looks a source up here and imports none of them.
+PASS_SOURCES: Registry = Registry("tool-path source", ("clampopt.toolpath.stripes", "clampopt.toolpath.passes"))

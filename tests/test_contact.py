@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from clampopt.model import contact as ct
+from clampopt.model.contact_laws import build_contact_laws
 
 E_W, NU_W, E_F, NU_F = 70.3e9, 0.354, 201e9, 0.296  # Al 7075 workpiece, steel 1018 element
 TIP_R, BODY_D, BODY_L, K_W = 19.8e-3, 0.04, 0.03, 5.9e7  # the example's element and k_w
@@ -24,7 +25,7 @@ def hertz_approach_ref_m(p, r, estar):
 
 
 def laws_of(n, e_w=E_W, nu_w=NU_W, e_f=E_F, nu_f=NU_F, length=BODY_L, k_w=K_W, mu=0.35):
-    return ct.build_contact_laws(
+    return build_contact_laws(
         workpiece_modulus_pa=e_w, workpiece_poisson=nu_w, workpiece_yield_pa=500e6,
         surface_radius_m=np.full(n, np.inf), element_modulus_pa=np.full(n, e_f), element_poisson=np.full(n, nu_f),
         tip_radius_m=np.full(n, TIP_R), element_diameter_m=np.full(n, BODY_D), element_length_m=np.full(n, length),
@@ -130,7 +131,7 @@ def test_yield_force_of_the_example(pocket):
 
 
 def test_series_normal_law_inverse():
-    laws = ct.build_contact_laws(
+    laws = build_contact_laws(
         workpiece_modulus_pa=E_W, workpiece_poisson=NU_W, workpiece_yield_pa=500e6,
         surface_radius_m=np.array([np.inf, np.inf]), element_modulus_pa=np.array([E_F, E_F]),
         element_poisson=np.array([NU_F, NU_F]), tip_radius_m=np.array([19.8e-3, 19.8e-3]),

@@ -72,7 +72,7 @@ def test_free_free_block_rigid_body_modes():
     k = fe.assemble_stiffness(mesh, E_PA, NU)
     m = fe.assemble_mass(mesh, RHO)
     res = fe.modes(k, m, 8, points_m=mesh.points_m)
-    f_hz, phi = res
+    f_hz, phi = res.frequencies_hz, res.shapes.T  # phi: (n_dof, K)
     assert np.all(np.diff(f_hz) >= 0)
     assert np.all(np.abs(f_hz[:6]) < 1e-3 * f_hz[6]) and f_hz[6] > 1e3
     np.testing.assert_allclose(phi.T @ (m @ phi), np.eye(8), atol=1e-8)

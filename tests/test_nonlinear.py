@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clampopt.model.contact import build_contact_laws
+from clampopt.model.contact_laws import build_contact_laws
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.fixture import Fixture, contact_frames, wrench_matrix
 from clampopt.model.geometry import MassProperties

@@ -15,6 +15,7 @@ from clampopt.cli import main
 from clampopt.io.config import load_config
 from clampopt.model.cutting import cutting_force_pass_frame, mean_force_closed_form
 from clampopt.model.geometry import Box
+from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.gcode import GcodeError, parse_program
 from clampopt.toolpath.passes import build_gcode_tool_path
 from clampopt.toolpath.stripes import stripe_program
@@ -288,8 +289,8 @@ def test_exported_program_reproduces_the_generators_engagement(shoulder):
     tool radius before the far face: there the real cutter leaves the material (the exit
     transient, then an air cut) while the generator keeps the full cut to the face."""
     stripes, gcode, _ = shoulder
-    a = stripes.workpiece.pass_samples(stripes, 1, 0.01)
-    b = gcode.workpiece.pass_samples(gcode, 1, 0.01)
+    a = PASS_SOURCES.get("stripes")(stripes, 1, 0.01)
+    b = PASS_SOURCES.get("gcode")(gcode, 1, 0.01)
     x_exit = 0.15 - R_MM * 1e-3
     compared = 0
     for ea, pa in zip(a.engagement, a.tool_point_m):

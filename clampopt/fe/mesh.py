@@ -18,6 +18,8 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from clampopt.model.dynamics import Modes
+
 # Reference corners in VTK order; the 2x2x2 Gauss points (unit weights) are corners/sqrt(3).
 _CORNERS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
                      [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], dtype=float)
@@ -261,17 +263,6 @@ def _spd_solver(a: sp.spmatrix, points_m=None):
 
 
 # ----------------------------------------------------------------------------- modes
-@dataclass(frozen=True, eq=False)
-class Modes:
-    """Natural frequencies (ascending; sign(w^2) sqrt|w^2|/2pi) and M-orthonormal shapes."""
-
-    frequencies_hz: np.ndarray  # (k,)
-    shapes: np.ndarray          # (n_dof, k), shapes.T @ M @ shapes = I
-
-    def __iter__(self):  # allows ``f_hz, phi = modes(...)``
-        return iter((self.frequencies_hz, self.shapes))
-
-
 def modes(k_mat: sp.spmatrix, m_mat: sp.spmatrix, n_modes: int, shift_hz: float = 1.0,
           points_m=None, tol: float = 1e-10) -> Modes:
     """Lowest ``n_modes`` of K phi = w^2 M phi by shift-invert Lanczos (ARPACK eigsh).
@@ -279,7 +270,8 @@ def modes(k_mat: sp.spmatrix, m_mat: sp.spmatrix, n_modes: int, shift_hz: float 
     The shift sigma = -(2 pi shift_hz)^2 is negative, so K - sigma M is positive definite
     even for a free-free body (six zero modes); it is factorised once (pass the mesh's
     ``points_m`` for the faster nested-dissection ordering).  ``tol``: ARPACK Ritz tolerance;
-    4 extra guard modes are computed and dropped.
+    4 extra guard modes are computed and dropped. Returns :class:`clampopt.model.dynamics.Modes`
+    (shapes as rows, ``(n_modes, n_dof)``; no damping or participation yet).
     """
     sigma = -(2.0 * np.pi * shift_hz) ** 2
     solve = _spd_solver(k_mat - sigma * m_mat, points_m)
@@ -290,7 +282,7 @@ def modes(k_mat: sp.spmatrix, m_mat: sp.spmatrix, n_modes: int, shift_hz: float 
     # Rayleigh-Ritz on the Lanczos basis: exact K- and M-orthogonality of the returned shapes.
     w2, q = scipy.linalg.eigh(phi.T @ (k_mat @ phi), phi.T @ (m_mat @ phi))
     w2, phi = w2[:n_modes], phi @ q[:, :n_modes]
-    return Modes(np.sign(w2) * np.sqrt(np.abs(w2)) / (2.0 * np.pi), phi)
+    return Modes(np.sign(w2) * np.sqrt(np.abs(w2)) / (2.0 * np.pi), None, np.ascontiguousarray(phi.T), None)
 
 
 # ----------------------------------------------------------------------------- contacts

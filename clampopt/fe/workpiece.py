@@ -107,7 +107,7 @@ def flexible_modes(work: FlexibleWorkpiece, frames: np.ndarray, contact_stiffnes
     k_c = contact_spring_matrix(work, frames, contact_stiffness_n_per_m)
     res = fe.modes(work.stiffness + k_c, work.mass, n_modes, points_m=work.mesh.points_m)
     omega = 2 * np.pi * np.maximum(res.frequencies_hz, 0.0)
-    shapes = res.shapes.T  # (K, n_dof)
+    shapes = res.shapes  # (K, n_dof)
     k = np.asarray(contact_stiffness_n_per_m, float)
     part = np.empty((shapes.shape[0], len(work.couplings), 3))
     for i, (t, r) in enumerate(zip(work.couplings, frames)):

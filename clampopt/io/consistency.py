@@ -14,15 +14,14 @@ different from the radial depth of cut (the force is computed at the radial dept
 
 from __future__ import annotations
 
+from clampopt.io.issues import ConfigIssue
 from clampopt.io.schema import ConfigSpec
 
 REL_TOL = 1e-9
 
 
 def process_issues(cfg: ConfigSpec) -> list:
-    """:class:`~clampopt.io.validate.ConfigIssue` lines for tool paths that cannot be cut."""
-    from clampopt.io.validate import ConfigIssue
-
+    """:class:`~clampopt.io.issues.ConfigIssue` lines for tool paths that cannot be cut."""
     c, tp, d = cfg.cutting, cfg.tool_path, cfg.tool.diameter_mm
     issues = []
     if tp is None:

@@ -22,8 +22,8 @@ from fnmatch import fnmatchcase
 
 import numpy as np
 
+from clampopt.io.issues import ConfigIssue
 from clampopt.io.schema import ConfigSpec
-from clampopt.io.validate import ConfigIssue
 
 
 class ConfigWarning(UserWarning):

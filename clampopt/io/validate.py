@@ -10,44 +10,18 @@ allowed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from pydantic import ValidationError
 
 from clampopt.io.build import SURFACE_TOLERANCE_M, box_m, contact_normal, position_m
+from clampopt.io.consistency import process_issues
+from clampopt.io.issues import MAX_SHOWN_CHARS, ConfigError, ConfigIssue  # noqa: F401 (re-exported)
 from clampopt.io.schema import ConfigSpec
 from clampopt.model.fixture import describe_twist, free_motions
 from clampopt.model.geometry import surface_distance_m
 from clampopt.registry import WORKPIECE_MODELS
 
 SURFACE_TOLERANCE_MM = SURFACE_TOLERANCE_M * 1e3
-
-
-MAX_SHOWN_CHARS = 120  # of a value in a message
-
-
-@dataclass(frozen=True)
-class ConfigIssue:
-    path: str  # field path, e.g. fixture.contacts[0].position_mm
-    value: object
-    allowed: str
-
-    def __str__(self) -> str:
-        shown = repr(self.value)
-        if len(shown) > MAX_SHOWN_CHARS:  # a huge value (e.g. an expanded alias tree) is shown cut
-            shown = f"{shown[:MAX_SHOWN_CHARS]}... ({len(shown)} characters)"
-        return f"{self.path} = {shown}: {self.allowed}"
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; ``issues`` lists every problem found."""
-
-    def __init__(self, source: str, issues: list[ConfigIssue]):
-        self.source = source
-        self.issues = issues
-        lines = [f"invalid configuration {source}:"] + [f"  - {i}" for i in issues]
-        super().__init__("\n".join(lines))
 
 
 def _loc_to_path(loc) -> str:
@@ -210,6 +184,4 @@ def physical_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
         return issues
     if cfg.tool_path.depth_per_level_mm <= 0 or cfg.tool_path.radial_step_mm <= 0:
         issues.append(ConfigIssue("tool_path", "no pass", "the tool path must produce at least one pass"))
-    from clampopt.io.consistency import process_issues  # axial depth vs level, radial step vs cutter
-
-    return issues + process_issues(cfg)
+    return issues + process_issues(cfg)  # axial depth vs level, radial step vs cutter

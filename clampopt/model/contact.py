@@ -237,30 +237,3 @@ def contact_laws(laws, workpiece_stiffness_n_per_m, friction_coefficient) -> Con
         yield_force_n=col("yield_force_n"),
     )
     return _with_series(proto, kw)
-
-
-def build_contact_laws(
-    *,
-    workpiece_modulus_pa: float,
-    workpiece_poisson: float,
-    workpiece_yield_pa: float,
-    surface_radius_m: np.ndarray,
-    element_modulus_pa: np.ndarray,
-    element_poisson: np.ndarray,
-    tip_radius_m: np.ndarray,
-    element_diameter_m: np.ndarray,
-    element_length_m: np.ndarray,
-    workpiece_stiffness_n_per_m: np.ndarray,
-    friction_coefficient: np.ndarray,
-) -> ContactLaws:
-    """:class:`ContactLaws` of spherical-tipped elements only (all arrays of n_c)."""
-    from clampopt.model.contact_laws import MaterialPair, SphericalTip
-
-    n = np.asarray(tip_radius_m).shape[0]
-    laws = [SphericalTip.from_element(
-        MaterialPair(workpiece_modulus_pa, workpiece_poisson, workpiece_yield_pa,
-                     float(element_modulus_pa[i]), float(element_poisson[i])),
-        surface_radius_m=float(surface_radius_m[i]), tip_radius_m=float(tip_radius_m[i]),
-        body_radius_m=float(element_diameter_m[i]) / 2, length_m=float(element_length_m[i]))
-        for i in range(n)]
-    return contact_laws(laws, workpiece_stiffness_n_per_m, friction_coefficient)

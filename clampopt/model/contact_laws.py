@@ -18,6 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from clampopt.model import contact as ct
 from clampopt.registry import CONTACT_LAWS
 
@@ -150,3 +152,27 @@ class MeasuredSpring(ContactLaw):
             yield_force_n=math.inf if rated_load_n is None else float(rated_load_n),
         )
 
+
+def build_contact_laws(
+    *,
+    workpiece_modulus_pa: float,
+    workpiece_poisson: float,
+    workpiece_yield_pa: float,
+    surface_radius_m: np.ndarray,
+    element_modulus_pa: np.ndarray,
+    element_poisson: np.ndarray,
+    tip_radius_m: np.ndarray,
+    element_diameter_m: np.ndarray,
+    element_length_m: np.ndarray,
+    workpiece_stiffness_n_per_m: np.ndarray,
+    friction_coefficient: np.ndarray,
+) -> ct.ContactLaws:
+    """:class:`ContactLaws` of spherical-tipped elements only (all arrays of n_c)."""
+    n = np.asarray(tip_radius_m).shape[0]
+    laws = [SphericalTip.from_element(
+        MaterialPair(workpiece_modulus_pa, workpiece_poisson, workpiece_yield_pa,
+                     float(element_modulus_pa[i]), float(element_poisson[i])),
+        surface_radius_m=float(surface_radius_m[i]), tip_radius_m=float(tip_radius_m[i]),
+        body_radius_m=float(element_diameter_m[i]) / 2, length_m=float(element_length_m[i]))
+        for i in range(n)]
+    return ct.contact_laws(laws, workpiece_stiffness_n_per_m, friction_coefficient)

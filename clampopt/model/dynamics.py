@@ -108,12 +108,15 @@ def rigid_model(fixture: Fixture, mass: MassProperties, contact_stiffness_n_per_
 
 @dataclass(frozen=True)
 class Modes:
-    """Undamped modes with their Rayleigh damping ratios; shapes mass-normalised (rows)."""
+    """Undamped modes, the one type for the rigid model and the meshed workpiece: natural
+    frequencies (ascending; ``sign(w^2) sqrt|w^2| / 2 pi``), mass-normalised shapes as ROWS
+    (``shapes @ M @ shapes.T = I``), and, once the fixture is known, the Rayleigh damping ratios
+    and the contact participation (None for a bare eigen-solution, :func:`clampopt.fe.mesh.modes`)."""
 
     frequencies_hz: np.ndarray  # (K,)
-    damping_ratio: np.ndarray  # (K,)
+    damping_ratio: np.ndarray | None  # (K,)
     shapes: np.ndarray  # (K, n_dof), phi^T M phi = 1
-    contact_participation: np.ndarray  # (K, n_c, 3), strain-energy share, sums to 1 per mode
+    contact_participation: np.ndarray | None  # (K, n_c, 3), strain-energy share, sums to 1 per mode
 
 
 def contact_participation(wrench: np.ndarray, contact_stiffness_n_per_m: np.ndarray, shapes: np.ndarray) -> np.ndarray:

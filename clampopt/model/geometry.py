@@ -252,12 +252,6 @@ class Workpiece:
         """Mass properties of the finished part (every pass removed)."""
         return self.mass_properties(self.tool_path.removed_boxes(self.tool_path.n_passes + 1))
 
-    def pass_samples(self, case, pass_index: int, spacing_m: float):
-        """The sampled tool positions of pass ``k`` (:class:`clampopt.toolpath.source.PassSamples`)."""
-        from clampopt.toolpath.stripes import stripe_pass_samples
-
-        return stripe_pass_samples(case, pass_index, spacing_m)
-
 
 def surface_distance_m(block: Box, point_m) -> tuple[float, int, float]:
     """Distance of a point from the nearest face of a block.

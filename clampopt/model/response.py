@@ -28,6 +28,7 @@ from clampopt.model.cutting import pass_frame, position_cutting_force, revolutio
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.fixture import wrench_matrix
 from clampopt.model.statics import solve_static, static_problem
+from clampopt.registry import PASS_SOURCES
 
 
 def skew(v) -> np.ndarray:
@@ -80,13 +81,13 @@ def pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
                steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
     """Precompute a pass: sampled positions (start and end included, spacing at most
     ``spacing_m``) with their mass properties, pass frames and engagement from the tool-path
-    source (:meth:`clampopt.model.geometry.Workpiece.pass_samples`), wrenches, the kinematic
+    source (looked up in :data:`clampopt.registry.PASS_SOURCES`), wrenches, the kinematic
     force at every position and its harmonics."""
     an = case.analysis
     spacing = spacing_m if spacing_m is not None else an.sample_spacing_m
     n_s = steps_per_tooth or an.steps_per_tooth
     n_harm = harmonics or an.harmonics
-    samples = case.workpiece.pass_samples(case, pass_index, spacing)
+    samples = PASS_SOURCES.get(case.tool_path.source)(case, pass_index, spacing)
     points, masses = samples.tool_point_m, samples.masses
     fx = case.fixture
     wr = np.stack([wrench_matrix(fx.positions_m, fx.frames, m.center_of_mass_m) for m in masses])

@@ -16,6 +16,7 @@ import numpy as np
 
 from clampopt.io import results
 from clampopt.model.case import Case
+from clampopt.registry import PASS_SOURCES
 from clampopt.runs._common import OptionError, plot_base, resolve_pass
 from clampopt.toolpath.source import PassSamples
 from clampopt.toolpath.stripes import stripe_program
@@ -129,7 +130,7 @@ def run_toolpath(case: Case, pass_index: int | str = 1) -> ToolpathRun:
     """The passes of ``case``'s tool path and pass ``pass_index`` in detail (no forces)."""
     k = resolve_pass(case, pass_index)
     tp = case.tool_path
-    samples = case.workpiece.pass_samples(case, k, case.analysis.sample_spacing_m)
+    samples = PASS_SOURCES.get(tp.source)(case, k, case.analysis.sample_spacing_m)
     if tp.source == "stripes":
         h, x, y = _stripe_height_map(case, k)
     else:

@@ -28,6 +28,7 @@ import numpy as np
 
 from clampopt.kernels.dexel import KIND_ARC, KIND_LINE
 from clampopt.model.geometry import Box, MassProperties, Workpiece
+from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.engagement import SegmentIndex, engagement_at, point_and_tangent, sub_segment
 from clampopt.toolpath.gcode import GcodeError, Move, Program, parse_program
 from clampopt.toolpath.source import Engagement, PassSamples, pass_frame_rows, static_knots
@@ -238,8 +239,12 @@ class GcodeWorkpiece(Workpiece):
         tp = self.tool_path
         return mass_properties(self.block, self.density_kg_per_m3, tp.move_moments.sum(axis=0))
 
-    def pass_samples(self, case, pass_index: int, spacing_m: float) -> PassSamples:
-        return self.tool_path.pass_samples(pass_index, spacing_m, self.density_kg_per_m3)
+
+
+@PASS_SOURCES.register("gcode", "a G-code program (tool_path_gcode: in the configuration)")
+def gcode_pass_samples(case, pass_index: int, spacing_m: float) -> PassSamples:
+    """The program's pass ``k`` sampled every ``spacing_m`` at most (:meth:`GcodeToolPath.pass_samples`)."""
+    return case.tool_path.pass_samples(pass_index, spacing_m, case.workpiece.density_kg_per_m3)
 
 
 # --------------------------------------------------------------------------- building

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.source import Engagement, PassSamples
 
 #: clearance of the rapid approach above the block's top face (mm)
 CLEARANCE_MM = 5.0
 
 
+@PASS_SOURCES.register("stripes", "the built-in stripe generator (tool_path: in the configuration)")
 def stripe_pass_samples(case, pass_index: int, spacing_m: float) -> PassSamples:
     """The generator's pass ``k`` sampled every ``spacing_m`` at most (start and end included)."""
     from clampopt.model.cutting import engagement_angles, pass_frame
