@@ -132,3 +132,15 @@ def test_one_modes_class():
     where = [name for name, path in _modules().items()
              for node in ast.parse(path.read_text()).body if isinstance(node, ast.ClassDef) and node.name == "Modes"]
     assert where == ["clampopt.model.dynamics"]
+
+
+def test_cli_reference_is_current():
+    """docs/cli.md is generated from the Typer app; an option added, renamed or re-documented
+    without regenerating it fails here (as docs/configuration.md does in test_study.py)."""
+    from clampopt.cli.reference import cli_reference
+
+    text = (PACKAGE.parent / "docs" / "cli.md").read_text()
+    assert text == cli_reference(), "docs/cli.md is out of date: python -m clampopt.cli.reference > docs/cli.md"
+    for command in ("optimize", "schedule", "report", "toolpath"):
+        assert f"## clampopt {command}" in text
+    assert "HTML file (default results/<stem>/report.html)" in text  # report -o writes HTML, not .h5

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from clampopt.cli._common import ConfigArg, OutOpt, fail, library_errors, load, writing
+from clampopt.cli._common import ConfigArg, fail, library_errors, load, writing
 from clampopt.io import results
 from clampopt.runs.optimize import parse_pass_range
 from clampopt.runs.report import run_report
@@ -18,7 +18,8 @@ def report(config: Path = ConfigArg,
            pass_: Optional[str] = typer.Option(None, "--pass",
                                                help="passes to report: first, last, N, A-B or all "
                                                     "(default: every pass with results)"),
-           output: Optional[Path] = OutOpt) -> None:
+           output: Optional[Path] = typer.Option(None, "-o", "--output",
+                                                 help="HTML file (default results/<stem>/report.html)")) -> None:
     """HTML report of a study (schedule, per-pass verdicts, modal sweep, chatter, nonlinear
     check, warnings) from its result files; CONFIG is the configuration or the study folder
     (results/<stem>), default output results/<stem>/report.html."""

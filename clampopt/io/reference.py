@@ -20,8 +20,8 @@ Generated from `clampopt/io/schema.py` by `python -m clampopt.io.reference > doc
 (the same models give `clampopt schema`, the JSON Schema for editors; a test checks this
 file is current). Every field name carries its unit; unknown fields are errors.
 `clampopt info CONFIG` lists the resolved value and origin (file or default) of every field
-of a given configuration. The physical checks beyond types are in the README
-("The configuration").
+of a given configuration. The physical checks beyond types are in
+[commands.md](commands.md#the-configuration).
 """
 
 
