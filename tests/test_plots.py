@@ -187,3 +187,26 @@ def test_the_nonlinear_figure_and_table_quote_the_same_position(pocket):
                               stable_at=np.array([False, False, True]),
                               results=(R([100, 100], 1e-6), R([100, 100], 5e-6), R([100, 100], 9e-6)))
     assert res.worst() == 1  # both fail with a separated contact; the second drifts more
+
+
+def test_contact_motion_shows_the_worst_liftoff_of_the_contact_it_names():
+    """Issue 29: the plot showed the position of the largest |d_z| of any contact and titled it
+    with the contacts that lift off there. The position shown is where the contact closest to
+    lift-off (largest d_z/δ_z, eq. (23a)) comes closest: here contact 0 moves most (40 µm
+    against a 100 µm preload approach, and 60 µm into the surface) at position 0, while contact 1
+    reaches 1.5 δ_z at position 2."""
+    from clampopt.runs.simulate import worst_liftoff
+
+    n_pos, n_t, n_c = 3, 8, 2
+    d = np.zeros((n_pos, n_t, n_c, 3))
+    delta = np.full((n_pos, n_c), 100e-6)
+    delta[:, 1] = 10e-6
+    phase = np.sin(np.linspace(0, 2 * np.pi, n_t, endpoint=False))
+    d[0, :, 0, 2] = 40e-6 * phase - 20e-6  # |d_z| up to 60 µm: the largest, no lift-off (0.2)
+    d[1, :, 1, 2] = 9e-6 * phase  # 0.9 of lift-off
+    d[2, :, 1, 2] = 15e-6 * phase  # 1.5: lifts off
+    assert int(np.argmax(np.abs(d[..., 2]).max(axis=(1, 2)))) == 0  # the old rule's position
+    p, c, ratio = worst_liftoff(d, delta)
+    assert (p, c) == (2, 1) and ratio == pytest.approx(1.5)
+    delta[2, 1] = 0.0  # no preload: open at any d_z > 0
+    assert worst_liftoff(d, delta)[:2] == (2, 1) and worst_liftoff(d, delta)[2] == np.inf

@@ -66,9 +66,8 @@ class SimulateRun:
 
     @property
     def worst_position(self) -> int:
-        """Sampled position with the largest normal contact motion |d_z|."""
-        d = self.response.contact_displacement_m[..., 2]
-        return int(np.argmax(np.abs(d).max(axis=(1, 2))))
+        """Sampled position of the worst lift-off (:func:`worst_liftoff`)."""
+        return worst_liftoff(self.response.contact_displacement_m, self.springs.static.normal_approach_m)[0]
 
     def time_domain_peaks_m(self) -> tuple[float, float]:
         """Peak |d_z| over the whole time domain and after ``SETTLED_REVOLUTIONS`` revolutions."""
@@ -96,9 +95,13 @@ class SimulateRun:
         return self.nonlinear.worst()
 
     def motion_run(self) -> plots.MotionRun:
-        """The contact motion at the worst sampled position, for :func:`clampopt.io.plots.contact_motion`."""
-        w, s = self.worst_position, self.setup
-        return plots.MotionRun(f"pass {self.pass_index}, tool at {s.fronts_m[w] * 1e3:.0f} mm", s.time_s,
+        """The contact motion at the worst lift-off position of the pass (:func:`worst_liftoff`: the
+        position where the contact closest to lift-off comes closest), for
+        :func:`clampopt.io.plots.contact_motion`; the label names that contact and its ratio."""
+        s = self.setup
+        w, c, ratio = worst_liftoff(self.response.contact_displacement_m, self.springs.static.normal_approach_m)
+        return plots.MotionRun(f"pass {self.pass_index}, tool at {s.fronts_m[w] * 1e3:.0f} mm "
+                               f"(worst lift-off: {self.case.fixture.names[c]}, d_z/δ_z {ratio:.2f})", s.time_s,
                                self.response.contact_displacement_m[w], self.springs.static.normal_approach_m[w])
 
     def default_path(self, results_dir: str | Path | None = None) -> Path:
@@ -158,9 +161,25 @@ class SimulateRun:
                                            headline=headline(case, k, "milling force on the workpiece "
                                                                       "(two revolutions)")))
         out.append(plots.contact_motion(base.with_name("contact_motion.png"), names, [self.motion_run()],
-                                        headline=headline(case, k, "dynamic motion at the contacts, worst position "
-                                                                   "(largest |d_z|)", forces)))
+                                        headline=headline(case, k, "dynamic motion at the contacts, worst lift-off position "
+                                                                   "(largest d_z/δ_z)", forces)))
         return out
+
+
+def worst_liftoff(contact_displacement_m, static_approach_m) -> tuple[int, int, float]:
+    """``(position, contact, ratio)`` of the largest lift-off ratio ``max_t d_z / δ_z`` over the
+    sampled positions and contacts (eq. (23a): the contact opens where the dynamic normal
+    displacement ``d_z`` reaches the static approach ``δ_z``). ``contact_displacement_m``
+    ``(n_pos, n_t, n_c, 3)``, ``static_approach_m`` ``(n_pos, n_c)``. A contact without preload
+    (``δ_z <= 0``) opens at any ``d_z > 0`` (ratio inf). The position with the largest ``|d_z|``
+    is not this one in general: a large ``d_z`` at a stiff, heavily preloaded contact (or towards
+    the surface, ``d_z < 0``) says nothing about lift-off."""
+    dz = np.asarray(contact_displacement_m, float)[..., 2].max(axis=1)  # (n_pos, n_c)
+    delta = np.asarray(static_approach_m, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(delta > 0, dz / np.where(delta > 0, delta, 1.0), np.where(dz > 0, np.inf, 0.0))
+    p, c = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    return int(p), int(c), float(ratio[p, c])
 
 
 def nonlinear_verdict_text(nl, setup) -> str:
@@ -179,15 +198,15 @@ def nonlinear_verdict_text(nl, setup) -> str:
 
 def plot_comparison(runs: list[SimulateRun], results_dir: str | Path | None = None) -> Path:
     """``results/<stem>/contact_motion_<k1>_<k2>....png``: the contact motion of several
-    passes overlaid, each at its own worst position (largest |d_z|), as the single-pass plots."""
+    passes overlaid, each at its own worst lift-off position (:func:`worst_liftoff`), as the single-pass plots."""
     case = runs[0].case
     label = "_".join(str(r.pass_index) for r in runs)
     return plots.contact_motion(
         results.study_dir(case, results_dir) / f"contact_motion_{label}.png", case.fixture.names,
         [r.motion_run() for r in runs],
         headline=headline(case, None, f"dynamic motion at the contacts, passes "
-                                      f"{', '.join(str(r.pass_index) for r in runs)}, each at its worst position "
-                                      "(largest |d_z|)", runs[0].clamp_forces_n))
+                                      f"{', '.join(str(r.pass_index) for r in runs)}, each at its worst lift-off "
+                                      "position (largest d_z/δ_z)", runs[0].clamp_forces_n))
 
 
 def resonance_speeds_rpm(case: Case, pass_index: int, clamp_forces_n) -> list[tuple[float, str]]:
