@@ -98,7 +98,8 @@ def checked(monkeypatch):
         seen[str(path)] = fig
         return save(fig, path)
 
-    monkeypatch.setattr(plots, "_save", checking_save)
+    for module in (plots, plots.static, plots.modal, plots.response, plots.stability, plots.optimize):
+        monkeypatch.setattr(module, "_save", checking_save)  # each family module imported it by name
     return seen
 
 
@@ -210,3 +211,22 @@ def test_contact_motion_shows_the_worst_liftoff_of_the_contact_it_names():
     assert (p, c) == (2, 1) and ratio == pytest.approx(1.5)
     delta[2, 1] = 0.0  # no preload: open at any d_z > 0
     assert worst_liftoff(d, delta)[:2] == (2, 1) and worst_liftoff(d, delta)[2] == np.inf
+
+
+def test_static_plot_keeps_the_forces_readable_next_to_far_yield_marks(monkeypatch, tmp_path):
+    """Issue 29: flat pads' yield limits (55-87 kN) above contact forces of 0.3-5 kN flattened
+    every bar on a linear axis. Then the axis is logarithmic and the smallest force still spans
+    a good part of it; with the spherical tips' P_y (246 N, below the forces) it stays linear."""
+    shown = {}
+    monkeypatch.setattr(plots.static, "_save", lambda fig, path: shown.setdefault("fig", fig))
+    names = ["L1", "L2", "L3", "C1"]
+    p = np.array([300.0, 1200.0, 0.0, 5000.0])
+    q = np.stack([0.1 * p, 0.05 * p], axis=1)
+    plots.static_forces(tmp_path / "s.png", names, p, q, 0.25, np.array([55e3, 60e3, 70e3, 87e3]),
+                        zero_preload=p == 0)
+    ax = shown.pop("fig").axes[0]
+    assert ax.get_yscale() == "log"
+    lo, hi = np.log10(ax.get_ylim())
+    assert (np.log10(300.0) - lo) / (hi - lo) > 0.25  # the smallest preload is a visible bar
+    plots.static_forces(tmp_path / "s.png", names, p, q, 0.25, 246.0)
+    assert shown["fig"].axes[0].get_yscale() == "linear"
