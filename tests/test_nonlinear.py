@@ -243,7 +243,7 @@ def test_cli_nonlinear_and_verify(tmp_path, capsys):
         assert g["slip_per_rev_m"].shape == (n_pos, 8)
         assert g["drift_per_rev_m"].shape == (n_pos, 3)
         assert not g["stable"][()]  # the paper's forces separate L2 (docs/model.md Section 11)
-    assert (tmp_path / "nonlinear.png").exists()
+    assert (tmp_path / "sim_nonlinear.png").exists()
     out2 = tmp_path / "opt.h5"
     code = main(["optimize", str(cfg), "--criterion", "liftoff-restraint", "--method", "pso", "--particles", "6",
                  "--max-iterations", "2", "--upper-bound-n", "12000", "--verify", "-o", str(out2), "--no-plots",

@@ -3,6 +3,8 @@ figures the README reports; every file goes to tmp_path."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import h5py
 import numpy as np
 import pytest
@@ -84,7 +86,7 @@ def test_simulate_first_pass(pocket, tmp_path):
     with h5py.File(path) as f:
         assert f["simulate/contact_displacement_m"].shape == run.response.contact_displacement_m.shape
         assert "simulate/chatter/spectral_radius" in f
-    assert (tmp_path / "cutting_force.png").exists() and (tmp_path / "contact_motion.png").exists()
+    assert (tmp_path / "sim_cutting_force.png").exists() and (tmp_path / "sim_contact_motion.png").exists()
 
 
 
@@ -145,7 +147,7 @@ def test_optimize_grid_first_pass(pocket, tmp_path):
         assert f["optimize/method"][()].decode() == "grid"
         assert f["optimize/clamp_forces_n"][()] == pytest.approx(res.clamp_forces_n)
         assert "stability/liftoff_ratio" in f
-    assert path.with_suffix(".png").exists() and (tmp_path / "optimize_stability.png").exists()
+    assert path.with_suffix(".png").exists() and (tmp_path / "opt_stability.png").exists()
 
 
 @pytest.mark.slow
@@ -179,3 +181,28 @@ def test_schedule_collects_every_pass(pocket_dict, tmp_path):
         assert f["schedule/clamp_forces_n"].shape == (n, 2)
         assert list(f["schedule/pass_index"][()]) == list(range(1, n + 1))
     assert path.with_suffix(".png").exists()
+
+
+def test_one_rule_names_the_plots_of_every_result_file():
+    """Issue 29: `simulate -o other.h5` overwrote cutting_force.png while `modal -o` prefixed its
+    plots. Next to the default result file a plot keeps its name; next to NAME.h5 the command's
+    name in it becomes NAME, or NAME_ is prefixed; two result files in a folder share no plot."""
+    from clampopt.runs._common import plot_path
+
+    d = Path("/r")
+    assert plot_path(d / "simulate.h5", "simulate", "cutting_force.png") == d / "cutting_force.png"
+    assert plot_path(d / "other.h5", "simulate", "cutting_force.png") == d / "other_cutting_force.png"
+    assert plot_path(d / "modal.h5", "modal", "modal_participation.png") == d / "modal_participation.png"
+    assert plot_path(d / "other.h5", "modal", "modal_participation.png") == d / "other_participation.png"
+    assert plot_path(d / "other.h5", "stability", "stability.png") == d / "other.png"
+    assert plot_path(d / "other.h5", "optimize", "optimize_stability.png") == d / "other_stability.png"
+    names = {"simulate": ["lobes.png", "nonlinear.png", "time_domain.png", "cutting_force.png", "contact_motion.png"],
+             "stability": ["stability.png", "checks_along_pass.png"], "modal": ["modal_participation.png"],
+             "optimize": ["optimize.png", "optimize_stability.png", "optimize_checks_along_pass.png"]}
+    for command, plots_ in names.items():
+        seen = set()
+        for stem in (command, "a", "b"):
+            for n in plots_:
+                p = plot_path(d / f"{stem}.h5", command, n)
+                assert p not in seen, p
+                seen.add(p)

@@ -105,7 +105,8 @@ def test_simulate_cli_writes_layout(tmp_path, capsys):
         assert f["simulate/contact_force_n"].shape == (n_pos, n_t, 8, 3)
         assert f["simulate/tooth_frequency_hz"][()] == pytest.approx(166.6667, rel=1e-5)
         assert f["simulate/contact_displacement_m"].attrs["units"] == "m"
-    assert (tmp_path / "cutting_force.png").exists() and (tmp_path / "contact_motion.png").exists()
+    assert (tmp_path / "sim_cutting_force.png").exists() and (tmp_path / "sim_contact_motion.png").exists()
+    assert not (tmp_path / "cutting_force.png").exists()  # -o names the plots too (one rule, plot_path)
 
 
 def test_flexible_time_domain_converges_to_flexible_steady_state(pocket):

@@ -79,6 +79,24 @@ def plot_base(path: str | Path, default_name: str) -> Path:
     return p / default_name if p.is_dir() else p
 
 
+def plot_path(base: Path, command: str, name: str) -> Path:
+    """Where the plot ``name`` (its name next to the command's default result file
+    ``<command>.h5``) of the result file ``base`` goes: the one rule for every command's
+    ``-o``. Next to the default result file the plot keeps its name; next to any other
+    ``NAME.h5`` the command's name in the plot's name becomes ``NAME`` (``static.png`` ->
+    ``NAME.png``, ``modal_participation.png`` -> ``NAME_participation.png``) and a name without
+    it is prefixed (``cutting_force.png`` -> ``NAME_cutting_force.png``), so two result files in
+    one folder never share a plot."""
+    base = Path(base)
+    if base.stem == command:
+        return base.with_name(name)
+    if name == f"{command}.png":
+        return base.with_suffix(".png")
+    if name.startswith(command + "_"):
+        return base.with_name(base.stem + name[len(command):])
+    return base.with_name(f"{base.stem}_{name}")
+
+
 def forces_text(forces, fmt: str = ".0f") -> str:
     """``'6830, 4330'`` for plot titles."""
     return ", ".join(f"{v:{fmt}}" for v in forces)

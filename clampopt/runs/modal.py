@@ -16,7 +16,8 @@ from clampopt.io import plots, results
 from clampopt.io.plausible import MAX_MODES
 from clampopt.model.case import Case
 from clampopt.model.modal import ModalResult, ModalSweep, fe_workpiece_stiffness, flexible_modal, rigid_modal, rigid_sweep
-from clampopt.runs._common import OptionError, clamp_forces, headline, plot_base, resolve_pass, workpiece_model
+from clampopt.runs._common import (OptionError, clamp_forces, headline, plot_base, plot_path, resolve_pass,
+                                  workpiece_model)
 
 WORKPIECE_STIFFNESS = ("config", "fe", "none")
 
@@ -71,7 +72,7 @@ class ModalRun:
                                       case.cutting.tooth_frequency_hz, case.workpiece.tool_path.n_stripes,
                                       headline(case, None, "rigid fixture modes against pass", self.clamp_forces_n))]
         modes = self.result.modes
-        return [plots.participation(base.with_name(base.stem + "_participation.png"), case.fixture.names,
+        return [plots.participation(plot_path(base, "modal", "modal_participation.png"), case.fixture.names,
                                     modes.frequencies_hz, modes.contact_participation,
                                     headline(case, self.pass_index, f"contact participation per mode ({self.model} "
                                              "model)", self.clamp_forces_n), self.model)]

@@ -20,7 +20,7 @@ from clampopt.io import plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA, OPTIMIZERS
-from clampopt.runs._common import OptionError, choice, headline, plot_base, require_rigid, resolve_pass
+from clampopt.runs._common import OptionError, choice, headline, plot_base, plot_path, require_rigid, resolve_pass
 from clampopt.runs.stability import criterion_name, plot_checks
 from clampopt.study.certify import CertifiedResult, certify
 from clampopt.study.optimize import OptimizeResult, Settings, optimize
@@ -167,8 +167,8 @@ class OptimizeRun:
                                                                       f"({res.method})", criterion=o.criterion),
                                  search)
         return [conv] + plot_checks(case, k, res.margins, self.setup.fronts_m, self.check, self.setup,
-                                    base.with_name("optimize_stability.png"),
-                                    base.with_name("optimize_checks_along_pass.png"), "checks at the answer")
+                                    plot_path(base, "optimize", "optimize_stability.png"),
+                                    plot_path(base, "optimize", "optimize_checks_along_pass.png"), "checks at the answer")
 
 
 @dataclass(frozen=True)

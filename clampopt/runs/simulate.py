@@ -18,7 +18,8 @@ from clampopt.io import plots, results
 from clampopt.model import response as sim
 from clampopt.model.case import Case
 from clampopt.io.plausible import time_domain_limit
-from clampopt.runs._common import OptionError, clamp_forces, headline, plot_base, resolve_pass, workpiece_model
+from clampopt.runs._common import (OptionError, clamp_forces, headline, plot_base, plot_path, resolve_pass,
+                                  workpiece_model)
 
 SETTLED_REVOLUTIONS = 10  # the time domain's peak is also reported after this many revolutions
 
@@ -127,14 +128,15 @@ class SimulateRun:
 
     def plot(self, path: str | Path, cutting_force: bool = True) -> list[Path]:
         """Next to ``path``: ``lobes.png``, ``nonlinear.png``, ``time_domain.png`` (when run),
-        ``cutting_force.png`` (unless ``cutting_force`` is false) and ``contact_motion.png``."""
+        ``cutting_force.png`` (unless ``cutting_force`` is false) and ``contact_motion.png``, each
+        prefixed with the result file's stem when that is not ``simulate`` (:func:`plot_path`)."""
         case, s, k, forces = self.case, self.setup, self.pass_index, self.clamp_forces_n
         base, names, out = plot_base(path, "simulate.h5"), case.fixture.names, []
         if self.lobes is not None:
             n = case.workpiece.tool_path.n_passes
             labels = {"pass": f"pass {k}", "first": "pass 1 (first)", "last": f"pass {n} (last)"}
             order = sorted(self.lobes.curves, key=lambda key: {"first": 1, "pass": k, "last": n}[key])
-            out.append(plots.lobes(base.with_name("lobes.png"), self.lobes.speeds_rpm,
+            out.append(plots.lobes(plot_path(base, "simulate", "lobes.png"), self.lobes.speeds_rpm,
                                    {labels[key]: self.lobes.curves[key] for key in order},
                                    case.cutting.spindle_speed_rpm, s.axial_depth_m,
                                    resonance_speeds_rpm(case, k, forces),
@@ -144,23 +146,23 @@ class SimulateRun:
             w = self.nonlinear_worst_position()
             r, nl = self.nonlinear.results[w], self.nonlinear
             out.append(plots.nonlinear(
-                base.with_name("nonlinear.png"), names, r.min_normal_force_per_rev_n, r.max_normal_force_per_rev_n,
+                plot_path(base, "simulate", "nonlinear.png"), names, r.min_normal_force_per_rev_n, r.max_normal_force_per_rev_n,
                 r.static_normal_force_n, r.mean_position, r.transient_revolutions,
                 headline(case, k, f"nonlinear contacts at the worst of {len(nl.positions)} positions, tool at "
                                   f"{s.fronts_m[nl.positions[w]] * 1e3:.0f} mm", forces),
                 nonlinear_verdict_text(nl, s), nl.stable))
         if self.time_domain is not None:
             td = self.time_domain
-            out.append(plots.time_domain(base.with_name("time_domain.png"), names, td.front_m * 1e3,
+            out.append(plots.time_domain(plot_path(base, "simulate", "time_domain.png"), names, td.front_m * 1e3,
                                          td.contact_displacement_m, self.springs.static.normal_approach_m[0],
                                          td.cutting_force_n,
                                          headline(case, k, "time domain over the whole pass (regenerative chip)",
                                                   forces)))
         if cutting_force:
-            out.append(plots.cutting_force(base.with_name("cutting_force.png"), s.time_s, s.force_n,
+            out.append(plots.cutting_force(plot_path(base, "simulate", "cutting_force.png"), s.time_s, s.force_n,
                                            headline=headline(case, k, "milling force on the workpiece "
                                                                       "(two revolutions)")))
-        out.append(plots.contact_motion(base.with_name("contact_motion.png"), names, [self.motion_run()],
+        out.append(plots.contact_motion(plot_path(base, "simulate", "contact_motion.png"), names, [self.motion_run()],
                                         headline=headline(case, k, "dynamic motion at the contacts, worst lift-off position "
                                                                    "(largest d_z/δ_z)", forces)))
         return out

@@ -13,7 +13,7 @@ from clampopt.io import plots, results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
-from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base,
+from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base, plot_path,
                                    require_rigid, resolve_pass, verdict_text)
 
 
@@ -65,7 +65,7 @@ class StabilityRun:
         ``checks_along_pass.png`` (every check against the tool position) next to ``path``."""
         base = plot_base(path, "stability.h5")
         return plot_checks(self.case, self.pass_index, self.margins, self.setup.fronts_m, self.check, self.setup,
-                           base.with_suffix(".png"), base.with_name("checks_along_pass.png"),
+                           plot_path(base, "stability", "stability.png"), plot_path(base, "stability", "checks_along_pass.png"),
                            f"stability{' (quasi-static)' if self.quasi_static else ''}")
 
 
