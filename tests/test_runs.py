@@ -206,3 +206,23 @@ def test_one_rule_names_the_plots_of_every_result_file():
                 p = plot_path(d / f"{stem}.h5", command, n)
                 assert p not in seen, p
                 seen.add(p)
+
+
+def test_schedule_level_means_take_the_middle_level_of_three(pocket_dict):
+    """Issue 29: with 3 levels the summary printed levels 1 and 3 (``n_levels // 2`` = 1); the
+    first, middle and last level are 1, 2 and 3, each the mean of its own passes."""
+    from clampopt.runs.schedule import ScheduleRun
+
+    def edit(d):
+        d["tool_path"]["pocket"]["lower_mm"] = [-100, -100, 135]  # 3 levels of 5 mm
+
+    case = case_from(variant(pocket_dict, edit))
+    tp = case.workpiece.tool_path
+    assert tp.n_levels == 3
+    rows = [{"pass_index": k, "level": tp.level_and_stripe(k)[0], "stable": True,
+             "clamp_forces_n": [1000.0 * tp.level_and_stripe(k)[0] + k, 500.0]} for k in range(1, tp.n_passes + 1)]
+    means = ScheduleRun(case, rows).level_means_n()
+    assert sorted(means) == [1, 2, 3]
+    for lv, m in means.items():
+        ks = [r["pass_index"] for r in rows if r["level"] == lv]
+        assert m[0] == pytest.approx(1000.0 * lv + np.mean(ks))

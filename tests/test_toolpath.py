@@ -412,3 +412,18 @@ def test_a_cut_through_the_base_engages_the_material_above_it_only():
     s = engagement_along(tp)
     inside = [e for e, p in zip(s.engagement, s.tool_point_m) if abs(p[0]) < 0.15 - R_MM * 1e-3]
     assert inside and all(e.axial_depth_m == pytest.approx(0.3, abs=1e-12) for e in inside)
+
+
+def test_a_program_s_passes_are_labelled_without_stripes(pocket):
+    """Issue 29: a G-code pass was labelled 'pass 3 (level 3, stripe 1)' though a program has no
+    stripes; the stripe generator's passes keep 'level L, stripe S'."""
+    from clampopt.runs._common import headline
+
+    body = ("G0 X-100 Y0\nG1 Z145 F600\nG1 X0\nG1 X100\nG1 Y40\nG0 Z160\nG0 X-100 Y-40\nG1 Z140\nG1 X100\n"
+            "G2 X100 Y0 R20\n")
+    levels, moves = tool_path(body, passes="levels"), tool_path(body)
+    assert levels.pass_label(2) == "level 2"
+    assert moves.pass_label(4) == "level 2, cut 2 of the level"
+    assert "stripe" not in levels.pass_label(2) + moves.pass_label(3)
+    assert pocket.workpiece.tool_path.pass_label(17) == "level 2, stripe 1"
+    assert "pass 17 (level 2, stripe 1)" in headline(pocket, 17, "x")

@@ -35,8 +35,7 @@ def static(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Optiona
 
 def print_static(run: StaticRun) -> None:
     fx, sol, mass, k = run.case.fixture, run.solution, run.mass, run.pass_index
-    level, stripe = run.level_and_stripe
-    typer.echo(f"pass {k} (level {level}, stripe {stripe}): mass {mass.mass_kg:.3f} kg, centre of mass "
+    typer.echo(f"pass {k} ({run.case.workpiece.tool_path.pass_label(k)}): mass {mass.mass_kg:.3f} kg, centre of mass "
                f"({', '.join(f'{c * 1e3:.2f}' for c in mass.center_of_mass_m)}) mm, "
                f"{100 * mass.removed_volume_fraction:.2f} % removed")
     typer.echo(f"clamp forces: {', '.join(f'{n} {v:.1f} N' for n, v in zip(fx.clamp_names, run.clamp_forces_n))}")

@@ -141,6 +141,11 @@ class ToolPath:
         level = (pass_index - 1) // self.n_stripes + 1
         return level, pass_index - (level - 1) * self.n_stripes
 
+    def pass_label(self, pass_index: int) -> str:
+        """Where pass ``k`` lies, for titles and tables: ``'level 3, stripe 1'``."""
+        level, stripe = self.level_and_stripe(pass_index)
+        return f"level {level}, stripe {stripe}"
+
     def stripe_box(self, pass_index: int) -> Box:
         """The material removed by the whole of pass ``k``."""
         level, stripe = self.level_and_stripe(pass_index)

@@ -130,8 +130,7 @@ def headline(case: Case, pass_index: int | None, what: str, clamp_forces_n=None,
     nonlinear criterion'."""
     parts = [case.stem]
     if pass_index:
-        level, stripe = case.workpiece.tool_path.level_and_stripe(pass_index)
-        parts[0] += f", pass {pass_index} (level {level}, stripe {stripe})"
+        parts[0] += f", pass {pass_index} ({case.workpiece.tool_path.pass_label(pass_index)})"
     text = f"{parts[0]}: {what}"
     if clamp_forces_n is not None:
         text += "; clamps " + ", ".join(f"{n} {f:.0f} N" for n, f in zip(case.fixture.clamp_names, clamp_forces_n))

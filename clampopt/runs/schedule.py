@@ -79,12 +79,12 @@ class ScheduleRun:
     def level_means_n(self) -> dict[int, np.ndarray]:
         """Mean clamp forces (N) of the first, middle and last level of the passes present."""
         tp = self.case.workpiece.tool_path
-        level = (self.pass_index - 1) // tp.n_stripes + 1
+        level = self.level  # each row's level (tool_path.level_and_stripe: a program's levels too)
         forces = self.clamp_forces_n
         present = sorted(set(level.tolist()))
         chosen = sorted({present[0], present[len(present) // 2], present[-1]}) if present else []
         if chosen and present[0] == 1 and present[-1] == tp.n_levels:  # the whole study: as before
-            chosen = sorted({1, max(tp.n_levels // 2, 1), tp.n_levels} & set(present))
+            chosen = sorted({1, (tp.n_levels + 1) // 2, tp.n_levels} & set(present))  # 3 levels: 1, 2, 3
         return {lv: forces[level == lv].mean(axis=0) for lv in chosen}
 
     def default_path(self, results_dir: str | Path | None = None) -> Path:

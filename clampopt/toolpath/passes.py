@@ -132,6 +132,12 @@ class GcodeToolPath:
         rank = sum(1 for q in self.passes[:pass_index] if abs(q.z_m - p.z_m) <= LEVEL_TOL_M)
         return level, rank
 
+    def pass_label(self, pass_index: int) -> str:
+        """Where pass ``k`` lies, for titles and tables: a program has levels but no stripes,
+        ``'level 3'`` (``passes: levels``, one pass a level) or ``'level 3, cut 2 of the level'``."""
+        level, rank = self.level_and_stripe(pass_index)
+        return f"level {level}" if self.passes_mode == "levels" else f"level {level}, cut {rank} of the level"
+
     def description(self) -> str:
         return (f"G-code program {self.program_path} ({len(self.program.moves)} moves; passes: {self.passes_mode}, "
                 f"Z-map cells {self.resolution_m * 1e3:g} mm)")
