@@ -427,3 +427,24 @@ def test_a_program_s_passes_are_labelled_without_stripes(pocket):
     assert "stripe" not in levels.pass_label(2) + moves.pass_label(3)
     assert pocket.workpiece.tool_path.pass_label(17) == "level 2, stripe 1"
     assert "pass 17 (level 2, stripe 1)" in headline(pocket, 17, "x")
+
+
+def test_toolpath_plot_draws_a_helix_as_a_helix(tmp_path, monkeypatch):
+    """Issue 29: toolpath.png joined the sampled positions of a helical entry (10 mm apart on a
+    20 mm radius) by straight lines, a polygon. The pass is drawn through its segments: every
+    vertex on the circle, none further apart than a 10 degree arc."""
+    from clampopt.api import run_toolpath
+    from clampopt.io.plots import toolpath as toolpath_plot
+
+    prog = HEADER + "G0 X20 Y0\nG0 Z150\nG3 X20 Y0 I-20 J0 Z146 F3000\nG3 X20 Y0 I-20 J0\nG0 Z160\n"
+    case = load_config(gcode_config(tmp_path, prog))
+    run = run_toolpath(case, 1)
+    shown = {}
+    monkeypatch.setattr(toolpath_plot, "_save", lambda fig, path: shown.setdefault("fig", fig))
+    run.plot(tmp_path / "toolpath.h5")
+    line = next(ln for ln in shown["fig"].axes[0].get_lines() if ln.get_label() == "pass 1")
+    xy = np.column_stack([line.get_xdata(), line.get_ydata()])  # mm
+    np.testing.assert_allclose(np.hypot(xy[:, 0], xy[:, 1]), 20.0, atol=1e-6)
+    assert np.max(np.hypot(*np.diff(xy, axis=0).T)) <= 20.0 * np.radians(10.0) + 1e-9
+    samples = run.samples.tool_point_m[:, :2] * 1e3
+    assert np.max(np.hypot(*np.diff(samples, axis=0).T)) > 5.0  # the samples alone: a coarse polygon

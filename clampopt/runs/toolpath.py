@@ -87,7 +87,7 @@ class ToolpathRun:
 
     def plot(self, path: str | Path) -> list[Path]:
         """``toolpath.png``: the passes in plan, the height map with the chosen pass, its engagement."""
-        from clampopt.io.toolpath_plots import toolpath_figure
+        from clampopt.io.plots.toolpath import toolpath_figure
 
         out = plot_base(path, "toolpath.h5").with_suffix(".png")
         return [toolpath_figure(out, self, title=f"{self.case.stem}: tool path, pass {self.pass_index} of "

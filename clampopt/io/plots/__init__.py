@@ -1,6 +1,6 @@
 """Plots written next to the result files (matplotlib, no screen needed), one module per
 command family (:mod:`.static`, :mod:`.modal`, :mod:`.response` for simulate, :mod:`.stability`,
-:mod:`.optimize` for optimize and schedule) in the one style of :mod:`.style` (issue 18)."""
+:mod:`.optimize` for optimize and schedule, :mod:`.toolpath`) in the one style of :mod:`.style` (issue 18)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``toolpath.png``: a tool path's passes in plan, the in-process workpiece at a pass (height
+"""The figure of `clampopt toolpath` (``toolpath.png``): a tool path's passes in plan, the in-process workpiece at a pass (height
 map) with that pass's path, and the cutter's engagement along it."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clampopt.io.plots import _save, plt
+from clampopt.io.plots.style import _save, plt
 
 
 def toolpath_figure(path: str | Path, run, title: str = "") -> Path:
@@ -28,7 +28,9 @@ def toolpath_figure(path: str | Path, run, title: str = "") -> Path:
             xy = np.concatenate([_polyline(tp.index.segments[c]) for c in p.cutting])
             ax.plot(xy[:, 0] * 1e3, xy[:, 1] * 1e3, color=cmap((lv - 1) / max(top - 1, 1)), lw=0.5)
     pts = run.samples.tool_point_m * 1e3
-    ax.plot(pts[:, 0], pts[:, 1], "r-", lw=1.5, label=f"pass {run.pass_index}")
+    line = pass_line_m(run) * 1e3  # the path itself: a helix or an arc is not its samples' polygon
+    ax.plot(line[:, 0], line[:, 1], "r-", lw=1.5, label=f"pass {run.pass_index}")
+    ax.plot(pts[:, 0], pts[:, 1], "r.", ms=3, label="its sampled positions")
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
@@ -39,7 +41,7 @@ def toolpath_figure(path: str | Path, run, title: str = "") -> Path:
     ext = [run.map_x_m[0] * 1e3, run.map_x_m[-1] * 1e3, run.map_y_m[0] * 1e3, run.map_y_m[-1] * 1e3]
     im = ax.imshow(h, origin="lower", extent=ext, cmap="terrain", aspect="equal")
     fig.colorbar(im, ax=ax, label="material height z (mm)")
-    ax.plot(pts[:, 0], pts[:, 1], "r-", lw=1.0)
+    ax.plot(line[:, 0], line[:, 1], "r-", lw=1.0)
     ax.set_xlabel("x (mm)")
     ax.set_title(f"in-process workpiece at the start of pass {run.pass_index}")
     s = run.samples.path_m * 1e3
@@ -61,6 +63,17 @@ def toolpath_figure(path: str | Path, run, title: str = "") -> Path:
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def pass_line_m(run) -> np.ndarray:
+    """XY points (m) of the pass as cut: a program's pass through its segments (arcs and helices
+    every 10 degrees, :func:`_polyline`), not the polygon of its sampled positions; a stripe is
+    straight, its sampled positions are the line."""
+    tp = run.case.tool_path
+    if tp.source == "stripes":
+        return np.asarray(run.samples.tool_point_m)[:, :2]
+    p = tp.passes[run.pass_index - 1]
+    return np.concatenate([_polyline(tp.index.segments[c]) for c in p.cutting])
 
 
 def _polyline(seg) -> np.ndarray:
