@@ -44,6 +44,7 @@ def test_case(case, tmp_path, capsys):
     captured = capsys.readouterr()
     err = captured.err
     assert "Traceback" not in err + captured.out
+    assert "np.float" not in err and "np.int" not in err, f"a numpy repr in the message:\n{err[-2000:]}"
     assert code == case.exit, f"exit {code}, expected {case.exit}; stderr:\n{err[-2000:]}"
     assert case.names in err, f"stderr does not name {case.names!r}:\n{err[-2000:]}"
     if case.exit == 2:

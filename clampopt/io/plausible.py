@@ -37,8 +37,8 @@ RANGES: list[tuple[str, str, tuple, tuple, dict]] = [
     ("*youngs_modulus_gpa", "GPa", (0.1, 1300), (1, 1000), {1e-3: "MPa", 1e-9: "Pa"}),
     ("workpiece.material.yield_strength_mpa", "MPa", (1, 10000), (20, 3000),
      {1e3: "GPa", 1e-6: "Pa", 1e-3: "kPa"}),
-    ("*poisson_ratio", "1", (None, None), (0.05, 0.49), {}),
-    ("*friction_coefficient", "1", (None, 5), (None, 1.5), {}),
+    ("*poisson_ratio", "1", (None, None), (0.05, 0.49), {1e-2: "a percentage"}),
+    ("*friction_coefficient", "1", (None, 5), (None, 1.5), {1e-2: "a percentage"}),
     ("fixture.clamp_forces_n[]", "N", (None, 1e7), (20, 2e5), {1e3: "kN"}),
     ("fixture.min_locator_force_n", "N", (None, 1e6), (None, 1e5), {1e3: "kN"}),
     ("fixture.elements.*_mm", "mm", (1e-3, 1e4), (0.5, 1000), {1e3: "m"}),
@@ -103,6 +103,9 @@ def _leaves(x, path=""):
 
 
 def _range_text(lo, hi, unit) -> str:
+    """'at most 5 GPa'; a dimensionless quantity (unit '1') says so instead of printing '5 1'."""
+    if unit == "1":
+        return _range_text(lo, hi, "").rstrip() + " (a ratio, no unit)"
     if lo is None:
         return f"at most {hi:g} {unit}"
     if hi is None:

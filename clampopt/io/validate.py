@@ -43,8 +43,15 @@ def from_validation_error(source: str, err: ValidationError) -> ConfigError:
             msg = "unknown field (check the spelling; every field name carries its unit)"
         elif e["type"] == "missing":
             msg = "required field is missing"
+        elif e["type"] == "literal_error" and e["loc"] and e["loc"][-1] == "milling":
+            msg = "use down or up, or the machinist's climb (= down) or conventional (= up)"
         issues.append(ConfigIssue(_loc_to_path(e["loc"]), e.get("input"), msg))
     return ConfigError(source, issues)
+
+
+def _mm_list(values_m) -> list[float]:
+    """Metres as a list of plain floats in mm (``[-60.0, ...]``, not numpy 2's ``np.float64(-60.0)``)."""
+    return [round(v * 1e3, 6) for v in np.asarray(values_m, float).tolist()]
 
 
 def _geometry_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
@@ -126,8 +133,8 @@ def _contact_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
         if pocket is not None and _on_removed_material(pocket, p, axis):
             issues.append(ConfigIssue(f"{path}.position_mm", list(c.position_mm),
                                       "lies on material the tool path removes (inside the pocket "
-                                      f"{[round(v * 1e3, 6) for v in pocket.lower_m]} to "
-                                      f"{[round(v * 1e3, 6) for v in pocket.upper_m]} mm): the element "
+                                      f"{_mm_list(pocket.lower_m)} to "
+                                      f"{_mm_list(pocket.upper_m)} mm): the element "
                                       "would lose its support; place it outside the pocket"))
             continue
         n, why = contact_normal(c, block)
