@@ -390,3 +390,25 @@ def test_example_lobes_continued_equal_cold():
     cont, cont_kind = stability_lobes(system, speeds, milling_cut(case), 40)
     np.testing.assert_allclose(cont, cold, rtol=5e-3)
     assert np.all(np.isfinite(cold)) and cold.min() > small_gain_depth(system, milling_cut(case))
+
+
+def test_the_lobe_accuracy_note_follows_the_measured_convergence(pocket):
+    """Issue 29: the note was the speed below which the intervals give fewer than 6 a period of
+    the fastest mode, whatever that mode does at the cut. It is now measured: the critical depth
+    with twice the intervals. Near 1000 rpm 40 intervals are far off (docs/model.md 6.4: 18.2 mm
+    against 13.7 at 80), at 5000 rpm (7 intervals a period of the 1200 Hz tool mode) within 1 %."""
+    from clampopt.checks.chatter import lobe_convergence, pass_lobes
+    from clampopt.cli.simulate import lobe_accuracy_note
+    from clampopt.model.response import pass_dynamics, pass_setup
+
+    setup = pass_setup(pocket, 1, spacing_m=0.1)
+    dyn = pass_dynamics(pocket, setup, [6830, 4330])
+    speeds = np.array([1000.0, 5000.0])
+    depth, _ = pass_lobes(pocket, setup, dyn, speeds, intervals_per_period=40)
+    conv = lobe_convergence(pocket, setup, dyn, speeds, depth, intervals_per_period=40, n_speeds=2)
+    assert list(conv.speeds_rpm) == [1000.0, 5000.0]
+    assert conv.change[0] > 0.1 and conv.change[1] < 0.01
+    assert not conv.converged and conv.unresolved_below_rpm == 1000.0
+    assert "not converged below 1000 rpm" in lobe_accuracy_note(conv)
+    fine = lobe_convergence(pocket, setup, dyn, speeds[1:], depth[1:], intervals_per_period=40)
+    assert fine.converged and lobe_accuracy_note(fine).startswith("lobes converged: 80 instead of 40 intervals")

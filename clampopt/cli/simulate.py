@@ -16,6 +16,21 @@ from clampopt.cli._progress import Progress, compile_notice
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate, simulate_stages
 
 
+def lobe_accuracy_note(conv) -> str:
+    """The lobe-accuracy note from the measured convergence (:func:`clampopt.checks.chatter.lobe_convergence`):
+    doubling the intervals at the checked speeds, against ``LOBE_CONVERGENCE_RTOL``."""
+    at = ", ".join(f"{s:.0f}" for s in conv.speeds_rpm)
+    worst = float(np.max(conv.change))
+    if conv.converged:
+        return (f"lobes converged: {2 * conv.intervals} instead of {conv.intervals} intervals change the critical "
+                f"depth by at most {100 * worst:.2g} % at {at} rpm")
+    i = int(np.argmax(conv.change))
+    return (f"lobes not converged below {conv.unresolved_below_rpm:.0f} rpm: {2 * conv.intervals} instead of "
+            f"{conv.intervals} intervals change the critical depth by up to "
+            f"{'more than 100' if not np.isfinite(worst) else f'{100 * worst:.2g}'} % (at {conv.speeds_rpm[i]:.0f} rpm; "
+            f"checked {at} rpm): raise analysis.chatter_intervals for lobes there")
+
+
 def simulate(config: Path = ConfigArg,
              pass_: List[str] = typer.Option(["first"], "--pass",
                                              help="first, last or a number; repeat to compare (first and last overlaid)"),
@@ -91,9 +106,7 @@ def print_simulate(run: SimulateRun) -> None:
         typer.echo(f"lobes of pass {k} over {speeds[0]:g}-{speeds[-1]:g} rpm: minimum critical depth "
                    f"{lowest * 1e3:.2f} mm at {at_rpm:.0f} rpm; at the operating speed {at_op * 1e3:.2f} mm "
                    f"(a_p {s.axial_depth_m * 1e3:g} mm)")
-        if speeds[0] < run.lobes.resolved_min_rpm:
-            typer.echo(f"  below {run.lobes.resolved_min_rpm:.0f} rpm the {case.analysis.chatter_intervals} intervals give "
-                       "fewer than 6 a period of the fastest mode: raise analysis.chatter_intervals for lobes there")
+        typer.echo("  " + lobe_accuracy_note(run.lobes.convergence))
     if run.nonlinear is not None:
         print_nonlinear(case, run.nonlinear, s)
 

@@ -40,6 +40,7 @@ class Lobes:
     speeds_rpm: np.ndarray
     curves: dict  # label -> (critical_depth_m, kind)
     resolved_min_rpm: float  # below it the intervals give < 6 a period of the fastest mode (this pass)
+    convergence: object | None = None  # LobeConvergence of this pass: the doubled intervals, measured
 
 
 @dataclass(frozen=True)
@@ -225,7 +226,7 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
     """Lobes of this pass, and of the first and last pass when they differ from it, over the
     configuration's speed range (``analysis.lobes_min_rpm .. lobes_max_rpm``). ``progress``:
     see :func:`run_simulate`."""
-    from clampopt.checks.chatter import cutting_point_system, pass_lobes, resolved_min_speed_rpm
+    from clampopt.checks.chatter import cutting_point_system, lobe_convergence, pass_lobes, resolved_min_speed_rpm
 
     p = progress or _Silent()
     an = case.analysis
@@ -240,7 +241,9 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
             p.step(f"lobes of pass {other}")
     resolved = resolved_min_speed_rpm(cutting_point_system(case, setup, dyn, 0), case.cutting.flutes,
                                       an.chatter_intervals)
-    return Lobes(speeds, curves, resolved)
+    p.note(f"lobes of pass {pass_index}: convergence in the intervals")
+    convergence = lobe_convergence(case, setup, dyn, speeds, curves["pass"][0])
+    return Lobes(speeds, curves, resolved, convergence)
 
 
 class _Silent:

@@ -111,13 +111,17 @@ __all__ = [
     "pass_chatter",
     "pass_lobes",
     "resolved_min_speed_rpm",
+    "LobeConvergence",
+    "lobe_convergence",
+    "LOBE_CONVERGENCE_RTOL",
     "RESOLVED_INTERVALS_PER_PERIOD",
     "TWO_PI",
     "phi_functions",
 ]
 
-from clampopt.checks.chatter.cases import (RESOLVED_INTERVALS_PER_PERIOD, ChatterResult, cutting_point_system,
-                                           milling_cut, pass_chatter, pass_lobes, resolved_min_speed_rpm)
+from clampopt.checks.chatter.cases import (LOBE_CONVERGENCE_RTOL, RESOLVED_INTERVALS_PER_PERIOD, ChatterResult,
+                                           LobeConvergence, cutting_point_system, lobe_convergence, milling_cut,
+                                           pass_chatter, pass_lobes, resolved_min_speed_rpm)
 from clampopt.checks.chatter.cut import TWO_PI, MillingCut, directional_average, directional_coefficients
 from clampopt.checks.chatter.discretisations import (DEFAULT_METHOD, FullDiscretisation,
                                                      ZerothOrderSemiDiscretisation, chatter_method)

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from clampopt.checks.chatter.cut import TWO_PI, MillingCut
-from clampopt.checks.chatter.lobes import _kind, monodromy_spectral_radius, stability_lobes
+from clampopt.checks.chatter.lobes import _kind, critical_depth, monodromy_spectral_radius, stability_lobes
 from clampopt.checks.chatter.system import ModalSystem, _structure
 from clampopt.registry import CHATTER_METHODS
 
@@ -124,17 +124,81 @@ def resolved_min_speed_rpm(system: ModalSystem, n_teeth: int, intervals_per_peri
     return RESOLVED_INTERVALS_PER_PERIOD * f_max_hz * 60.0 / (n_teeth * intervals_per_period)
 
 
+def _lobe_system(case, setup, dyn, position_index: int):
+    """``(ModalSystem, MillingCut)`` of the lobes at a sampled position: the configuration's
+    immersion, or for a program the immersion of that position (the first that cuts)."""
+    cut = milling_cut(case)
+    if case.tool_path.source != "stripes":
+        cutting = [i for i, e in enumerate(setup.engagement) if not e.in_air]
+        if cutting and setup.engagement[position_index].in_air:
+            position_index = cutting[0]
+        cut = milling_cut(case, engagement=setup.engagement[position_index])
+    return cutting_point_system(case, setup, dyn, position_index), cut
+
+
 def pass_lobes(case, setup, dyn, speeds_rpm, position_index: int = 0, intervals_per_period: int | None = None,
                depth_max_m: float = 0.05, progress=None, method: str | None = None):
     """Stability lobes of the cutter and the fixtured workpiece at one sampled position
     (:func:`stability_lobes`; ``method`` default: the configuration's)."""
     m = intervals_per_period or case.analysis.chatter_intervals
-    cut = milling_cut(case)
-    if case.tool_path.source != "stripes":  # the immersion of that position (the first that cuts)
-        cutting = [i for i, e in enumerate(setup.engagement) if not e.in_air]
-        if cutting and setup.engagement[position_index].in_air:
-            position_index = cutting[0]
-        cut = milling_cut(case, engagement=setup.engagement[position_index])
-    system = cutting_point_system(case, setup, dyn, position_index)
+    system, cut = _lobe_system(case, setup, dyn, position_index)
     return stability_lobes(system, speeds_rpm, cut, m, depth_max_m=depth_max_m, progress=progress,
                            method=method or case.analysis.chatter_method)
+
+
+#: doubling the intervals changes a converged critical depth by at most this (relative)
+LOBE_CONVERGENCE_RTOL = 0.01
+#: speeds of a lobe diagram at which the convergence is measured
+LOBE_CONVERGENCE_SPEEDS = 6
+
+
+@dataclass(frozen=True)
+class LobeConvergence:
+    """The measured convergence of a lobe diagram in the intervals: at ``speeds_rpm`` (the
+    lowest speed of the diagram, where a vibration spans the fewest intervals, and others spread
+    geometrically up to the highest) the critical depth with ``intervals`` and with twice as
+    many, ``change`` = |a_2m / a_m - 1| (0 where both are stable up to the depth limit)."""
+
+    speeds_rpm: np.ndarray
+    change: np.ndarray
+    intervals: int
+    rtol: float = LOBE_CONVERGENCE_RTOL
+
+    @property
+    def converged(self) -> bool:
+        return bool(np.all(self.change <= self.rtol))
+
+    @property
+    def unresolved_below_rpm(self) -> float:
+        """The highest checked speed whose depth changes by more than ``rtol`` (0: none): below
+        it the lobes need more intervals."""
+        bad = self.speeds_rpm[self.change > self.rtol]
+        return float(bad.max()) if bad.size else 0.0
+
+
+def lobe_convergence(case, setup, dyn, speeds_rpm, depths_m, position_index: int = 0,
+                     intervals_per_period: int | None = None, depth_max_m: float = 0.05,
+                     method: str | None = None, n_speeds: int = LOBE_CONVERGENCE_SPEEDS) -> LobeConvergence:
+    """How far the lobes ``depths_m`` (from :func:`pass_lobes` at ``speeds_rpm``) are converged:
+    the critical depth again with twice the intervals at ``n_speeds`` of the speeds. This is the
+    criterion behind the lobe-accuracy note, measured rather than inferred from the fastest mode
+    (:func:`resolved_min_speed_rpm`: a stiff mode that hardly moves the cutting point sets that
+    bound far above where the lobes actually change: issue 29 reports a note 'below 13 290 rpm' on a
+    500-8 000 rpm diagram that 40 -> 120 intervals changed by < 1 %)."""
+    m = intervals_per_period or case.analysis.chatter_intervals
+    speeds = np.atleast_1d(np.asarray(speeds_rpm, float))
+    depths = np.atleast_1d(np.asarray(depths_m, float))
+    idx = np.unique(np.round(np.geomspace(1, len(speeds), min(n_speeds, len(speeds)))).astype(int) - 1)
+    system, cut = _lobe_system(case, setup, dyn, position_index)
+    name = method or case.analysis.chatter_method
+    change = []
+    for i in idx:
+        fine = critical_depth(system, float(speeds[i]), cut, 2 * m, depth_max_m, rtol=1e-4, method=name)
+        coarse = depths[i]
+        if not np.isfinite(fine) and not np.isfinite(coarse):
+            change.append(0.0)
+        elif not (np.isfinite(fine) and np.isfinite(coarse)):
+            change.append(np.inf)
+        else:
+            change.append(abs(coarse / fine - 1.0))
+    return LobeConvergence(speeds[idx], np.array(change), m)
