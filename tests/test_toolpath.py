@@ -448,3 +448,32 @@ def test_toolpath_plot_draws_a_helix_as_a_helix(tmp_path, monkeypatch):
     assert np.max(np.hypot(*np.diff(xy, axis=0).T)) <= 20.0 * np.radians(10.0) + 1e-9
     samples = run.samples.tool_point_m[:, :2] * 1e3
     assert np.max(np.hypot(*np.diff(samples, axis=0).T)) > 5.0  # the samples alone: a coarse polygon
+
+
+def test_every_stripe_run_says_the_generator_is_an_idealisation_and_by_how_much(pocket, tmp_path, capsys):
+    """Issue 29: the generator's tool axis runs on the pocket boundary, so its exported program
+    cuts a pocket one diameter longer along the feed and a radius wider on the first stripe's
+    side, and a level's first stripe is a full slot (180°) where the model books the radial depth
+    (12.47 mm of 25.4: 89°). Every run on a stripe configuration says so (stderr, not with
+    --quiet), the exported program carries the note; a program's runs do not."""
+    from clampopt.toolpath.stripes import stripe_idealisation
+
+    ideal = stripe_idealisation(pocket)
+    r_mm = pocket.cutting.diameter_m / 2 * 1e3
+    np.testing.assert_allclose(ideal.pocket_mm[:, :2], [[-100, -100], [100, 100]])
+    np.testing.assert_allclose(ideal.swept_mm[:, 0], [-100 - r_mm, 100 + r_mm], atol=1e-9)  # along the feed
+    assert ideal.swept_mm[1, 1] - ideal.swept_mm[0, 1] == pytest.approx(200 + r_mm, abs=0.5)  # across
+    assert ideal.first_stripe_immersion_deg == pytest.approx(180.0)
+    booked = np.degrees(np.arccos(1 - 2 * pocket.cutting.radial_depth_m / pocket.cutting.diameter_m))
+    assert ideal.booked_immersion_deg == pytest.approx(booked) and booked < 90
+    assert main(["static", str(POCKET), "--no-plots", "-o", str(tmp_path / "s.h5")]) == 0
+    assert "note: the stripe generator is an idealisation" in capsys.readouterr().err
+    assert main(["info", str(POCKET), "--passes"]) == 0
+    assert capsys.readouterr().err == ""  # the Makefile's pass count: no note
+    out = tmp_path / "stripes.nc"
+    assert main(["toolpath", str(POCKET), "--gcode", str(out)]) == 0
+    assert "(note: the stripe generator is an idealisation" in out.read_text()
+    capsys.readouterr()
+    cfg = gcode_config(tmp_path, SMALL)
+    assert main(["info", str(cfg)]) == 0
+    assert "idealisation" not in capsys.readouterr().err

@@ -29,9 +29,10 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
     raise typer.Exit(code)
 
 
-def load(config: Path) -> Case:
+def load(config: Path, quiet: bool = False) -> Case:
     """The configuration, or exit 2 with the loader's message (file, field, value, allowed);
-    unusual values and unusual but usable process inputs are warnings on stderr."""
+    unusual values and unusual but usable process inputs are warnings on stderr, and (unless
+    ``quiet``) a stripe tool path's idealisation a note (:func:`clampopt.toolpath.stripes.stripe_idealisation`)."""
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConfigWarning)
@@ -47,6 +48,12 @@ def load(config: Path) -> Case:
 
     for message in process_warnings(case.spec):
         typer.echo(f"warning: {config}: {message}", err=True)
+    if not quiet:
+        from clampopt.toolpath.stripes import stripe_idealisation
+
+        ideal = stripe_idealisation(case)
+        if ideal is not None:
+            typer.echo(f"note: {ideal.note()}", err=True)
     return case
 
 

@@ -18,7 +18,7 @@ def info(config: Path = ConfigArg,
                                        help="list every setting with its value and origin (file or default)")) -> None:
     """Passes, levels, removed fraction, mass at the first and last pass, contacts with their
     elements, and every setting's resolved value and origin. Computes nothing, writes nothing."""
-    run = run_info(load(config))
+    run = run_info(load(config, quiet=passes))
     if passes:
         typer.echo(str(run.n_passes))
         return

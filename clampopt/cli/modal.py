@@ -28,7 +28,7 @@ def modal(config: Path = ConfigArg,
           quiet: bool = typer.Option(False, "--quiet", help="no progress display"),
           output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
     """Natural frequencies, damping and mode shapes of the fixture-workpiece system."""
-    case = load(config)
+    case = load(config, quiet=quiet)
     forces = parse_clamp_forces(clamp_forces, case)
     with library_errors():
         flexible = workpiece_model_name(case, model) == "flexible"

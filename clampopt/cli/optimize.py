@@ -67,7 +67,7 @@ def optimize(config: Path = ConfigArg,
              quiet: bool = typer.Option(False, "--quiet", help="no progress on stderr"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
     """Minimum clamping forces of a pass (exit 4 when nothing up to the bound ceiling is stable)."""
-    case = load(config)
+    case = load(config, quiet=quiet)
     with library_errors():
         passes = parse_pass_range(case, pass_)
         single = len(passes) == 1 and not _is_range(pass_)
