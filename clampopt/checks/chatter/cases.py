@@ -71,6 +71,7 @@ class ChatterResult:
     kind: tuple  # critical multiplier per position: 'hopf', 'flip', 'fold'
     intervals_per_period: int
     method: str  # registered name in CHATTER_METHODS
+    axial_depth_m: np.ndarray | None = None  # per position: the stripes' a_p, or a program's engagement (0: air)
 
     @property
     def max_spectral_radius(self) -> float:
@@ -91,7 +92,7 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
     n = setup.n_positions
     idx = np.array(sorted({0, n // 2, n - 1})) if positions is None else np.atleast_1d(np.asarray(positions, int))
     cut = milling_cut(case)
-    rho, kinds = [], []
+    rho, kinds, depths = [], [], []
     for p in idx:
         depth = setup.axial_depth_m
         if case.tool_path.source != "stripes":  # the engagement of each sampled position
@@ -99,6 +100,7 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
             if eng.in_air:
                 rho.append(0.0)
                 kinds.append("none")
+                depths.append(0.0)
                 continue
             cut, depth = milling_cut(case, engagement=eng), eng.axial_depth_m
         system = cutting_point_system(case, setup, dyn, int(p))
@@ -106,7 +108,8 @@ def pass_chatter(case, setup, dyn, positions=None, intervals_per_period: int | N
                                           return_eigenvalue=True, method=name)
         rho.append(r)
         kinds.append(_kind(complex(mu)))
-    return ChatterResult(idx, np.array(rho), tuple(kinds), m, name)
+        depths.append(float(depth))
+    return ChatterResult(idx, np.array(rho), tuple(kinds), m, name, np.array(depths))
 
 
 #: intervals a period of the fastest mode below which lobes are not resolved (measured on the
