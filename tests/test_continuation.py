@@ -76,13 +76,14 @@ def test_continued_answer_independent_of_range_and_of_stored_predecessors(fast_c
 
 
 @pytest.mark.slow
-def test_continuation_agrees_with_the_grid_reference_on_20_passes(fast_case):
-    """20 passes spread over the study (every 24th, offsets 0-15 from their anchor): the
-    continued norm is within 1 % of the per-pass grid optimum; along each continued chain no
-    pass jumps branch (norm within 5 % of its neighbours' mean)."""
+def test_continuation_agrees_with_the_grid_reference_on_10_passes(fast_case):
+    """10 passes spread over the study (every 48th, offsets 0-15 from their anchor: 0, 7, 14, 5,
+    12, 3, 10, 1, 8, 15): the continued norm is within 1 % of the per-pass grid optimum; along
+    each continued chain no pass jumps branch (norm within 5 % of its neighbours' mean). (20
+    passes every 24th until issue 29: the same offsets twice, half the suite's slowest test.)"""
     o = optimize_options(fast_case, criterion="liftoff-restraint")
     grid = optimize_options(fast_case, method="grid", criterion="liftoff-restraint", grid_tolerance_n=4.0)
-    targets = [1 + 24 * i + (7 * i) % 16 for i in range(20)]
+    targets = [1 + 48 * i + (7 * i) % 16 for i in range(10)]
     targets = [min(k, 480) for k in targets]
     worst = 0.0
     for k in targets:
@@ -109,7 +110,9 @@ def _make(cfg, results, *args):
 @pytest.mark.slow
 def test_same_schedule_for_j1_j2_and_two_chunkings(tmp_path):
     """Passes 1-20 of the fast-criterion study (anchors 1 and 17): -j1 in one chunk, -j2 in
-    chunks of 7 (chunks starting mid-block) and of 16: identical per-pass answers and steps."""
+    chunks of 7 (chunks starting mid-block) and of 16: identical per-pass answers and steps,
+    the study folder's layout, nothing in the checkout's results/. (It also stands for
+    test_optimize's -j1/-j2 study of 4 certified passes, merged here in issue 29.)"""
     d = yaml.safe_load(POCKET.read_text())
     d["analysis"]["criterion"] = "liftoff-restraint"
     out = {}
@@ -119,12 +122,15 @@ def test_same_schedule_for_j1_j2_and_two_chunkings(tmp_path):
         cfg = folder / "study.yaml"
         cfg.write_text(yaml.safe_dump(d))
         _make(cfg, folder / "results", "PASSES=1-20", "SCHEDULE_ARGS=--steps 3", *args)
+        assert sorted(p.name for p in (folder / "results" / "study").iterdir()) == [
+            *(f"pass-{k:03d}" for k in range(1, 21)), "schedule.csv", "schedule.h5", "schedule.png"]
         with h5py.File(folder / "results" / "study" / "schedule.h5") as f:
             out[name] = (f["schedule/clamp_forces_n"][()], f["schedule/steps/clamp_forces_n"][()],
                          f["schedule/constant/clamp_forces_n"][()])
     for name in ("seven", "sixteen"):
         for a, b in zip(out["one"], out[name]):
             assert np.array_equal(a, b), name
+    assert not (ROOT / "results" / "study").exists()  # RESULTS in tmp_path, never the checkout's results/
 
 
 # --- the step schedule -------------------------------------------------------------------

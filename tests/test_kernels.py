@@ -498,7 +498,7 @@ def test_engagement_matches_brute_force_reference():
     index = SegmentIndex.build(segs, block, radius, bucket_m=0.007)
     box = np.array([-0.05, -0.05, 0.05, 0.05, 0.0])
     checked = 0
-    for k in range(5, 25):
+    for k in range(5, 17):  # 12 positions (20 until issue 29: the reference's 3601 angles are slow)
         u = float(rng.uniform(0.1, 0.9))
         seg = segs[k]
         extra = sub_segment(seg, 0.0, u)
@@ -518,4 +518,4 @@ def test_engagement_matches_brute_force_reference():
         np.testing.assert_allclose(got_wide, wide, atol=np.radians(0.3))
         assert depth == pytest.approx(ref_depth, abs=2e-5)
         checked += 1
-    assert checked >= 10
+    assert checked >= 8

@@ -1,22 +1,17 @@
 """Optimiser (docs/model.md Section 8): the PSO update of the paper's eqs. (26)-(27),
-reproducibility, agreement with the deterministic grid, infeasibility, and the pass-by-pass
-schedule under make -j."""
+reproducibility, agreement with the deterministic grid, infeasibility. (The pass-by-pass
+schedule under make -j is tests/test_continuation.py's, since issue 29.)"""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-import yaml
 
 from clampopt.cli import main
 from clampopt.study.optimize import Settings, inertia_weight, optimize, pso_step
 from clampopt.checks.stability import PassEvaluator
 
-from .conftest import POCKET, ROOT
+from .conftest import POCKET
 
 
 def test_pso_step_follows_eqs_26_27():
@@ -112,42 +107,3 @@ def test_optimize_cli_writes_layout(tmp_path, capsys, pocket):
         assert f["stability/restraint_load_factor"][()] >= 1.0  # stable under the default criterion
     assert PassEvaluator(pocket, 1)(forces).stable
     assert out.with_suffix(".png").exists()
-
-
-def small_config(tmp_path: Path, stem: str) -> Path:
-    d = yaml.safe_load(POCKET.read_text())
-    # 2 levels x 2 stripes of 13 mm, wide enough for the 25.4 mm tool
-    d["tool_path"]["pocket"] = {"lower_mm": [-100, 74, 140], "upper_mm": [100, 100, 150]}
-    d["tool_path"]["radial_step_mm"] = 13.0
-    d["cutting"]["radial_depth_mm"] = 13.0
-    d["optimizer"].update(particles=6, max_iterations=3)
-    p = tmp_path / f"{stem}.yaml"
-    p.write_text(yaml.safe_dump(d))
-    return p
-
-
-@pytest.mark.slow
-def test_schedule_independent_of_make_jobs(tmp_path):
-    """make all-passes with RESULTS in tmp_path (never the checkout's results/): -j1 and -j2
-    give bit-identical schedules (each pass is seeded on its own)."""
-    bin_dir = str(Path(sys.executable).parent)
-    results_dir = tmp_path / "results"
-    schedules = []
-    for jobs, stem in ((1, "sched_j1"), (2, "sched_j2")):
-        cfg = small_config(tmp_path, stem)
-        env = dict(os.environ, CI="1")
-        subprocess.run(["make", "-C", str(ROOT), f"-j{jobs}", "all-passes", f"CONFIG={cfg}", "CHUNK=2",
-                        "VENV_DEP=", f"BIN={bin_dir}", f"RESULTS={results_dir}"], check=True, env=env,
-                       capture_output=True)
-        assert sorted(p.name for p in (results_dir / stem).iterdir()) == [
-            "pass-001", "pass-002", "pass-003", "pass-004", "schedule.csv", "schedule.h5", "schedule.png"]
-        with h5py.File(results_dir / stem / "schedule.h5") as f:
-            data = {}
-            f["schedule"].visititems(lambda k, v: data.__setitem__(k, v[()]) if isinstance(v, h5py.Dataset) else None)
-            schedules.append(data)
-    assert not (ROOT / "results" / "sched_j1").exists() and not (ROOT / "results" / "sched_j2").exists()
-    a, b = schedules
-    assert a.keys() == b.keys() and "steps/clamp_forces_n" in a
-    for key in a:
-        assert np.array_equal(a[key], b[key], equal_nan=np.asarray(a[key]).dtype.kind == "f"), key
-    assert a["clamp_forces_n"].shape == (4, 2)

@@ -152,8 +152,10 @@ def test_optimize_grid_first_pass(pocket, tmp_path):
 
 @pytest.mark.slow
 def test_schedule_collects_every_pass(pocket_dict, tmp_path):
-    def edit(d):
-        d["tool_path"]["pocket"]["lower_mm"] = [-100, -100, 140]  # 2 levels
+    def edit(d):  # 2 levels x 2 stripes of 13 mm (4 passes; 2 levels x 16 stripes until issue 29)
+        d["tool_path"]["pocket"] = {"lower_mm": [-100, 74, 140], "upper_mm": [100, 100, 150]}
+        d["tool_path"]["radial_step_mm"] = 13.0
+        d["cutting"]["radial_depth_mm"] = 13.0
         d["analysis"]["sample_spacing_mm"] = 100
 
     case = case_from(variant(pocket_dict, edit))

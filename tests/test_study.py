@@ -126,18 +126,21 @@ def test_progress_on_stderr_one_line_per_pass_and_quiet(tmp_path, capsys, monkey
 
 @pytest.mark.slow
 def test_flexible_modal_reports_its_fe_stages(tmp_path, capsys, monkeypatch):
-    """The FE model (about 10 s) shows its four stages on stderr, one plain line each, in
+    """The FE model (a coarse mesh here) shows its four stages on stderr, one plain line each, in
     order; stdout keeps the results; --quiet silences it."""
     monkeypatch.delenv("CLAMPOPT_PROGRESS", raising=False)
     from clampopt.model.modal import FLEXIBLE_STAGES
 
     out_h5 = tmp_path / "m.h5"
-    assert main(["modal", str(POCKET), "--model", "flexible", "--modes", "6", "-o", str(out_h5), "--no-plots"]) == 0
+    d = yaml.safe_load(POCKET.read_text())
+    d["analysis"].setdefault("flexible", {})["element_size_mm"] = 50  # the stages, not the FE answer, are tested
+    coarse = write(tmp_path, d, "coarse")
+    assert main(["modal", str(coarse), "--model", "flexible", "--modes", "6", "-o", str(out_h5), "--no-plots"]) == 0
     out, err = capsys.readouterr()
     lines = [ln for ln in err.splitlines() if ln.startswith("progress: FE model:")]
     assert len(lines) == 4 and all(stage in ln for stage, ln in zip(FLEXIBLE_STAGES, lines))
     assert "(4 of 4)" in lines[-1] and "progress" not in out
-    assert main(["modal", str(POCKET), "--model", "flexible", "--modes", "6", "-o", str(out_h5), "--no-plots",
+    assert main(["modal", str(coarse), "--model", "flexible", "--modes", "6", "-o", str(out_h5), "--no-plots",
                  "--quiet"]) == 0
     assert "progress" not in capsys.readouterr().err
 
