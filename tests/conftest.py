@@ -56,6 +56,17 @@ def pocket_dict():
     return yaml.safe_load(POCKET.read_text())
 
 
+@pytest.fixture(scope="session")
+def certified_first_pass(pocket):
+    """``(setup, CertifiedResult)`` of the example's first pass, certified from the fast
+    optimum [2008, 9595] N in the 1-64 kN box: built once for every test that checks it."""
+    from clampopt.model.response import pass_setup
+    from clampopt.study.certify import certify
+
+    setup = pass_setup(pocket, 1)
+    return setup, certify(pocket, setup, 1000.0, 64000.0, start_n=[2008.0, 9595.0])
+
+
 def variant(base: dict, edit) -> dict:
     """A deep copy of a config dict changed by ``edit(d)``."""
     d = copy.deepcopy(base)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from clampopt.checks.nonlinear import simulate_pass_nonlinear
-from clampopt.model.response import pass_setup
 from clampopt.study.certify import RaySearch, certify, scan_directions
 
 from .conftest import POCKET
@@ -95,9 +94,8 @@ def test_failures_are_cheap_against_the_incumbent():
     assert oracle.calls < 150
 
 
-def test_certified_first_pass_holds_everywhere_and_097_fails(pocket):
-    setup = pass_setup(pocket, 1)
-    res = certify(pocket, setup, 1000.0, 64000.0, start_n=[2008.0, 9595.0])
+def test_certified_first_pass_holds_everywhere_and_097_fails(pocket, certified_first_pass):
+    setup, res = certified_first_pass
     assert res.stable
     # independent re-run of the nonlinear check at every sampled position
     at = simulate_pass_nonlinear(pocket, setup, res.clamp_forces_n)
@@ -110,11 +108,10 @@ def test_certified_first_pass_holds_everywhere_and_097_fails(pocket):
 
 
 @pytest.mark.slow
-def test_no_direction_beats_the_certified_answer_by_3_percent(pocket):
+def test_no_direction_beats_the_certified_answer_by_3_percent(pocket, certified_first_pass):
     """Ten directions spread over the quadrant (within the 1-64 kN box), bisection on the
     norm along each with the full nonlinear check at every position."""
-    setup = pass_setup(pocket, 1)
-    res = certify(pocket, setup, 1000.0, 64000.0, start_n=[2008.0, 9595.0])
+    setup, res = certified_first_pass
     for th in np.linspace(math.atan2(1000, 64000), math.atan2(64000, 1000), 12)[1:-1]:
         d = np.array([math.cos(th), math.sin(th)])
         lo = max(1000.0 / d[0], 1000.0 / d[1])
