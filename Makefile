@@ -81,7 +81,7 @@ $(CHUNK_TARGETS): _chunk-%:
 	PYTHONUNBUFFERED=1 CLAMPOPT_PROGRESS=plain $(BIN)/clampopt optimize $(CONFIG) --pass $*-$$last --skip-existing \
 	  --no-plots $(OPTIMIZE_ARGS) || [ $$? -eq 4 ]
 
-# The same study through Snakemake (needs `pip install -e '.[workflow]'`; see the README)
+# The same study through Snakemake (needs `pip install -e '.[workflow]'`; see docs/studies.md)
 CORES ?= 2
 snakemake: $(VENV_DEP)
 	$(BIN)/snakemake -s workflow/Snakefile --cores $(CORES) --config CONFIG=$(CONFIG) PASSES=$(PASSES) \

@@ -1,6 +1,6 @@
 # The pocket of configs/pocket.yaml cleared by a G-code program instead of the built-in stripes:
 # offset contours with a helical entry, 30 levels of 5 mm (configs/programs/pocket_offset.py
-# writes the program; the README compares the two clamp-force schedules). Everything but the
+# writes the program; docs/results.md compares the two clamp-force schedules). Everything but the
 # tool path is configs/pocket.yaml's.
 #
 # The pocket example of the paper ("Mathematical methodology for optimization of the clamping

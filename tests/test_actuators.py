@@ -1,7 +1,7 @@
 """Per-clamp actuator limits (``min_force_n``, ``max_force_n``, ``piston_area_mm2``) and
 ``contact_yield: enforce`` as a constraint of ``optimize`` (docs/model.md Sections 2 and 8).
 
-Reference figures of pass 1 (liftoff-restraint, rays; README): C1 2038 N, C2 9587 N,
+Reference figures of pass 1 (liftoff-restraint, rays; docs/results.md): C1 2038 N, C2 9587 N,
 |F| 9801.5 N, max P/P_y 38.9 with P_y = 246 N (Al 7075, 19.8 mm tips)."""
 
 from __future__ import annotations

@@ -103,7 +103,7 @@ def test_certified_first_pass_holds_everywhere_and_097_fails(pocket, certified_f
     below = simulate_pass_nonlinear(pocket, setup, 0.97 * res.clamp_forces_n)
     assert not below.stable
     assert res.below_fails_at >= 0 and not below.stable_at[res.below_fails_at]
-    # the fast-criterion optimum [2008, 9595] N is not certified (README): the answer is larger
+    # the fast-criterion optimum [2008, 9595] N is not certified (docs/results.md): the answer is larger
     assert res.norm_n > 9802.0
 
 

@@ -207,7 +207,7 @@ def test_mixed_fixture_nonlinear_rest_state(pocket_dict):
 def test_certified_optimum_of_the_examples(tmp_path, config, pass_, expected):
     """``clampopt optimize`` (certified criterion, rays, each pass searched on its own:
     ``--global-search-every 1``): the spherical-tip example's optimum is the one before the
-    contact-law seam; the four-clamp pad example gives the README's figures."""
+    contact-law seam; the four-clamp pad example gives docs/results.md's figures."""
     import h5py
 
     from clampopt.cli import main

@@ -74,7 +74,7 @@ def test_lp_equals_closed_form_facets_on_the_pocket(pocket):
                          forces, w_g, w_m)
     lp = load_factor(ev.restraint, forces, w_g, w_m)
     np.testing.assert_allclose(lp, facets, rtol=1e-6)
-    assert facets.min() == pytest.approx(1.48, abs=0.005)  # README figure, pass 1 at the nominal forces
+    assert facets.min() == pytest.approx(1.48, abs=0.005)  # docs/results.md figure, pass 1 at the nominal forces
 
 
 def test_weight_alone_not_held_gives_minus_inf_and_no_load_gives_inf(pocket):

@@ -1,5 +1,5 @@
 """The library calls behind the commands (clampopt.api), on the pocket example, against the
-figures the README reports; every file goes to tmp_path."""
+figures docs/results.md reports; every file goes to tmp_path."""
 
 from __future__ import annotations
 

@@ -257,7 +257,7 @@ def shoulder(tmp_path_factory):
     """The example with a pocket open on three sides (x = +-150, y = 150): the stripe
     generator's idealisation (every stripe at the configured radial depth, no walls) is exact
     there, so the exported program must reproduce it. On the closed pocket of
-    configs/pocket.yaml the generator's cutter overlaps the walls (README)."""
+    configs/pocket.yaml the generator's cutter overlaps the walls (docs/gcode.md)."""
     d = yaml.safe_load(POCKET.read_text())
     d["tool_path"]["pocket"] = {"lower_mm": [-150, -50, 0], "upper_mm": [150, 150, 150]}
     root = tmp_path_factory.mktemp("shoulder")

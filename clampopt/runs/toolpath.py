@@ -54,7 +54,7 @@ class ToolpathRun:
         return out
 
     def write(self, path: str | Path) -> Path:
-        """``toolpath.h5``: ``/toolpath`` (see the README's HDF5 layout)."""
+        """``toolpath.h5``: ``/toolpath`` (docs/hdf5.md)."""
         s = self.samples
         with results.result_file(path, self.case, "toolpath", self.pass_index) as f:
             g = f.create_group("toolpath")
