@@ -125,7 +125,7 @@ from clampopt.checks.chatter.cases import (LOBE_CONVERGENCE_RTOL, RESOLVED_INTER
 from clampopt.checks.chatter.cut import TWO_PI, MillingCut, directional_average, directional_coefficients
 from clampopt.checks.chatter.discretisations import (DEFAULT_METHOD, FullDiscretisation,
                                                      ZerothOrderSemiDiscretisation, chatter_method)
-from clampopt.checks.chatter.lobes import _at_speed, _Speed  # noqa: F401 (tests and bench.py reach them)
+from clampopt.checks.chatter.lobes import _at_speed, _kind, _Speed  # noqa: F401 (checks.chatter_check, tests, bench.py)
 from clampopt.checks.chatter.lobes import (critical_depth, monodromy_spectral_radius, small_gain_depth,
                                            stability_lobes, zero_order_min_depth)
 from clampopt.checks.chatter.system import _structure  # noqa: F401 (tests reach it)
