@@ -18,7 +18,7 @@ import sys
 import typer
 
 from clampopt.cli._common import (EXIT_BAD_INPUT, EXIT_CANNOT_WRITE, EXIT_INFEASIBLE,  # noqa: F401 (re-exported)
-                                  EXIT_MISSING_PASSES, EXIT_UNSTABLE)
+                                  EXIT_MISSING_PASSES, EXIT_UNSTABLE, flush_notes)
 from clampopt.cli.info import info
 from clampopt.cli.modal import modal
 from clampopt.cli.optimize import optimize
@@ -59,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         app(args=argv, prog_name="clampopt", standalone_mode=True)
     except SystemExit as exc:
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
+    finally:
+        flush_notes()
     return 0
 
 

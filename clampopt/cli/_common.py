@@ -32,7 +32,7 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
 def load(config: Path, quiet: bool = False) -> Case:
     """The configuration, or exit 2 with the loader's message (file, field, value, allowed);
     unusual values and unusual but usable process inputs are warnings on stderr, and (unless
-    ``quiet``) a stripe tool path's idealisation a note (:func:`clampopt.toolpath.stripes.stripe_idealisation`)."""
+    ``quiet``) a stripe tool path's idealisation a note after the command's output (:func:`clampopt.toolpath.stripes.stripe_idealisation`)."""
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConfigWarning)
@@ -53,8 +53,20 @@ def load(config: Path, quiet: bool = False) -> Case:
 
         ideal = stripe_idealisation(case)
         if ideal is not None:
-            typer.echo(f"note: {ideal.note()}", err=True)
+            NOTES.append(f"note: {ideal.note()}")
     return case
+
+
+#: notes on stderr after a command's own output (:func:`flush_notes`, called by ``clampopt.cli.main``),
+#: so that the warnings a command prints first stay first
+NOTES: list[str] = []
+
+
+def flush_notes() -> None:
+    """Print and forget the notes of the command that ran (each once)."""
+    for note in dict.fromkeys(NOTES):
+        typer.echo(note, err=True)
+    NOTES.clear()
 
 
 @contextmanager
