@@ -38,6 +38,24 @@ def checkout_untouched():
                              f"deleted {sorted(map(str, before - after))}")
 
 
+#: variables that change what a later test's subprocess does (kernel cache, result folder, progress)
+WATCHED_ENV = ("NUMBA_", "CLAMPOPT_", "OMP_", "OPENBLAS_", "MKL_")
+
+
+@pytest.fixture(autouse=True)
+def environment_restored():
+    """No test leaves a watched environment variable changed behind it: later tests' subprocesses
+    inherit it (a leaked NUMBA_CACHE_DIR made every later CLI process compile its kernels anew)."""
+    def watched():
+        return {k: v for k, v in os.environ.items() if k.startswith(WATCHED_ENV)}
+
+    before = watched()
+    yield
+    after = watched()
+    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+    assert not changed, f"the test left environment variables changed: {changed}"
+
+
 @pytest.fixture(autouse=True)
 def results_in_tmp(tmp_path, monkeypatch):
     """Every test runs in its own temporary folder, and the CLI's default result paths

@@ -131,7 +131,11 @@ def test_two_writers_do_not_interleave(tmp_path):
 def test_unusable_kernel_cache_falls_back_to_a_private_one(monkeypatch, capsys):
     import tempfile
 
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    # setenv first so that the teardown restores the variable's absence: delenv of an unset name
+    # records nothing, and the private folder the fallback sets (and this test removes) leaked into
+    # every later subprocess, which then compiled every kernel anew (test_study's make runs: 32 s a chunk)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "set-by-the-test")
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
 
     def refused(*args, **kw):
         raise PermissionError(errno.EACCES, "Permission denied")
