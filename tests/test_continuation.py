@@ -108,15 +108,16 @@ def _make(cfg, results, *args):
 
 
 @pytest.mark.slow
-def test_same_schedule_for_j1_j2_and_two_chunkings(tmp_path):
-    """Passes 1-20 of the fast-criterion study (anchors 1 and 17): -j1 in one chunk, -j2 in
-    chunks of 7 (chunks starting mid-block) and of 16: identical per-pass answers and steps,
-    the study folder's layout, nothing in the checkout's results/. (It also stands for
-    test_optimize's -j1/-j2 study of 4 certified passes, merged here in issue 29.)"""
+def test_same_schedule_for_j1_and_j2_in_chunks_starting_mid_block(tmp_path):
+    """Passes 1-20 of the fast-criterion study (anchors 1 and 17): -j1 in one chunk and -j2 in
+    chunks of 7 (chunks starting mid-block, the case that needs the chain back to the anchor):
+    identical per-pass answers and steps, the study folder's layout, nothing in the checkout's
+    results/. (Issue 29: test_optimize's -j1/-j2 study of 4 certified passes merged here, and
+    the third run, chunks of 16 starting on anchors, dropped: they need nothing from before.)"""
     d = yaml.safe_load(POCKET.read_text())
     d["analysis"]["criterion"] = "liftoff-restraint"
     out = {}
-    for name, args in (("one", ("-j1", "CHUNK=20")), ("seven", ("-j2", "CHUNK=7")), ("sixteen", ("-j2", "CHUNK=16"))):
+    for name, args in (("one", ("-j1", "CHUNK=20")), ("seven", ("-j2", "CHUNK=7"))):
         folder = tmp_path / name
         folder.mkdir()
         cfg = folder / "study.yaml"
@@ -127,9 +128,8 @@ def test_same_schedule_for_j1_j2_and_two_chunkings(tmp_path):
         with h5py.File(folder / "results" / "study" / "schedule.h5") as f:
             out[name] = (f["schedule/clamp_forces_n"][()], f["schedule/steps/clamp_forces_n"][()],
                          f["schedule/constant/clamp_forces_n"][()])
-    for name in ("seven", "sixteen"):
-        for a, b in zip(out["one"], out[name]):
-            assert np.array_equal(a, b), name
+    for a, b in zip(out["one"], out["seven"]):
+        assert np.array_equal(a, b)
     assert not (ROOT / "results" / "study").exists()  # RESULTS in tmp_path, never the checkout's results/
 
 
