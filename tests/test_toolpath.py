@@ -15,6 +15,7 @@ from clampopt.cli import main
 from clampopt.io.config import load_config
 from clampopt.model.cutting import cutting_force_pass_frame, mean_force_closed_form
 from clampopt.model.geometry import Box
+from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.gcode import GcodeError, parse_program
 from clampopt.toolpath.passes import build_gcode_tool_path
 from clampopt.toolpath.stripes import stripe_program
@@ -256,7 +257,7 @@ def shoulder(tmp_path_factory):
     """The example with a pocket open on three sides (x = +-150, y = 150): the stripe
     generator's idealisation (every stripe at the configured radial depth, no walls) is exact
     there, so the exported program must reproduce it. On the closed pocket of
-    configs/pocket.yaml the generator's cutter overlaps the walls (README)."""
+    configs/pocket.yaml the generator's cutter overlaps the walls (docs/gcode.md)."""
     d = yaml.safe_load(POCKET.read_text())
     d["tool_path"]["pocket"] = {"lower_mm": [-150, -50, 0], "upper_mm": [150, 150, 150]}
     root = tmp_path_factory.mktemp("shoulder")
@@ -288,8 +289,8 @@ def test_exported_program_reproduces_the_generators_engagement(shoulder):
     tool radius before the far face: there the real cutter leaves the material (the exit
     transient, then an air cut) while the generator keeps the full cut to the face."""
     stripes, gcode, _ = shoulder
-    a = stripes.workpiece.pass_samples(stripes, 1, 0.01)
-    b = gcode.workpiece.pass_samples(gcode, 1, 0.01)
+    a = PASS_SOURCES.get("stripes")(stripes, 1, 0.01)
+    b = PASS_SOURCES.get("gcode")(gcode, 1, 0.01)
     x_exit = 0.15 - R_MM * 1e-3
     compared = 0
     for ea, pa in zip(a.engagement, a.tool_point_m):
@@ -411,3 +412,68 @@ def test_a_cut_through_the_base_engages_the_material_above_it_only():
     s = engagement_along(tp)
     inside = [e for e, p in zip(s.engagement, s.tool_point_m) if abs(p[0]) < 0.15 - R_MM * 1e-3]
     assert inside and all(e.axial_depth_m == pytest.approx(0.3, abs=1e-12) for e in inside)
+
+
+def test_a_program_s_passes_are_labelled_without_stripes(pocket):
+    """Issue 29: a G-code pass was labelled 'pass 3 (level 3, stripe 1)' though a program has no
+    stripes; the stripe generator's passes keep 'level L, stripe S'."""
+    from clampopt.runs._common import headline
+
+    body = ("G0 X-100 Y0\nG1 Z145 F600\nG1 X0\nG1 X100\nG1 Y40\nG0 Z160\nG0 X-100 Y-40\nG1 Z140\nG1 X100\n"
+            "G2 X100 Y0 R20\n")
+    levels, moves = tool_path(body, passes="levels"), tool_path(body)
+    assert levels.pass_label(2) == "level 2"
+    assert moves.pass_label(4) == "level 2, cut 2 of the level"
+    assert "stripe" not in levels.pass_label(2) + moves.pass_label(3)
+    assert pocket.workpiece.tool_path.pass_label(17) == "level 2, stripe 1"
+    assert "pass 17 (level 2, stripe 1)" in headline(pocket, 17, "x")
+
+
+def test_toolpath_plot_draws_a_helix_as_a_helix(tmp_path, monkeypatch):
+    """Issue 29: toolpath.png joined the sampled positions of a helical entry (10 mm apart on a
+    20 mm radius) by straight lines, a polygon. The pass is drawn through its segments: every
+    vertex on the circle, none further apart than a 10 degree arc."""
+    from clampopt.api import run_toolpath
+    from clampopt.io.plots import toolpath as toolpath_plot
+
+    prog = HEADER + "G0 X20 Y0\nG0 Z150\nG3 X20 Y0 I-20 J0 Z146 F3000\nG3 X20 Y0 I-20 J0\nG0 Z160\n"
+    case = load_config(gcode_config(tmp_path, prog))
+    run = run_toolpath(case, 1)
+    shown = {}
+    monkeypatch.setattr(toolpath_plot, "_save", lambda fig, path: shown.setdefault("fig", fig))
+    run.plot(tmp_path / "toolpath.h5")
+    line = next(ln for ln in shown["fig"].axes[0].get_lines() if ln.get_label() == "pass 1")
+    xy = np.column_stack([line.get_xdata(), line.get_ydata()])  # mm
+    np.testing.assert_allclose(np.hypot(xy[:, 0], xy[:, 1]), 20.0, atol=1e-6)
+    assert np.max(np.hypot(*np.diff(xy, axis=0).T)) <= 20.0 * np.radians(10.0) + 1e-9
+    samples = run.samples.tool_point_m[:, :2] * 1e3
+    assert np.max(np.hypot(*np.diff(samples, axis=0).T)) > 5.0  # the samples alone: a coarse polygon
+
+
+def test_every_stripe_run_says_the_generator_is_an_idealisation_and_by_how_much(pocket, tmp_path, capsys):
+    """Issue 29: the generator's tool axis runs on the pocket boundary, so its exported program
+    cuts a pocket one diameter longer along the feed and a radius wider on the first stripe's
+    side, and a level's first stripe is a full slot (180°) where the model books the radial depth
+    (12.47 mm of 25.4: 89°). Every run on a stripe configuration says so (stderr, not with
+    --quiet), the exported program carries the note; a program's runs do not."""
+    from clampopt.toolpath.stripes import stripe_idealisation
+
+    ideal = stripe_idealisation(pocket)
+    r_mm = pocket.cutting.diameter_m / 2 * 1e3
+    np.testing.assert_allclose(ideal.pocket_mm[:, :2], [[-100, -100], [100, 100]])
+    np.testing.assert_allclose(ideal.swept_mm[:, 0], [-100 - r_mm, 100 + r_mm], atol=1e-9)  # along the feed
+    assert ideal.swept_mm[1, 1] - ideal.swept_mm[0, 1] == pytest.approx(200 + r_mm, abs=0.5)  # across
+    assert ideal.first_stripe_immersion_deg == pytest.approx(180.0)
+    booked = np.degrees(np.arccos(1 - 2 * pocket.cutting.radial_depth_m / pocket.cutting.diameter_m))
+    assert ideal.booked_immersion_deg == pytest.approx(booked) and booked < 90
+    assert main(["static", str(POCKET), "--no-plots", "-o", str(tmp_path / "s.h5")]) == 0
+    assert "note: the stripe generator is an idealisation" in capsys.readouterr().err
+    assert main(["info", str(POCKET), "--passes"]) == 0
+    assert capsys.readouterr().err == ""  # the Makefile's pass count: no note
+    out = tmp_path / "stripes.nc"
+    assert main(["toolpath", str(POCKET), "--gcode", str(out)]) == 0
+    assert "(note: the stripe generator is an idealisation" in out.read_text()
+    capsys.readouterr()
+    cfg = gcode_config(tmp_path, SMALL)
+    assert main(["info", str(cfg)]) == 0
+    assert "idealisation" not in capsys.readouterr().err

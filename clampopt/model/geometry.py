@@ -141,6 +141,11 @@ class ToolPath:
         level = (pass_index - 1) // self.n_stripes + 1
         return level, pass_index - (level - 1) * self.n_stripes
 
+    def pass_label(self, pass_index: int) -> str:
+        """Where pass ``k`` lies, for titles and tables: ``'level 3, stripe 1'``."""
+        level, stripe = self.level_and_stripe(pass_index)
+        return f"level {level}, stripe {stripe}"
+
     def stripe_box(self, pass_index: int) -> Box:
         """The material removed by the whole of pass ``k``."""
         level, stripe = self.level_and_stripe(pass_index)
@@ -251,12 +256,6 @@ class Workpiece:
     def after_all_passes(self) -> MassProperties:
         """Mass properties of the finished part (every pass removed)."""
         return self.mass_properties(self.tool_path.removed_boxes(self.tool_path.n_passes + 1))
-
-    def pass_samples(self, case, pass_index: int, spacing_m: float):
-        """The sampled tool positions of pass ``k`` (:class:`clampopt.toolpath.source.PassSamples`)."""
-        from clampopt.toolpath.stripes import stripe_pass_samples
-
-        return stripe_pass_samples(case, pass_index, spacing_m)
 
 
 def surface_distance_m(block: Box, point_m) -> tuple[float, int, float]:

@@ -18,7 +18,8 @@ from clampopt.io import plots, results
 from clampopt.model import response as sim
 from clampopt.model.case import Case
 from clampopt.io.plausible import time_domain_limit
-from clampopt.runs._common import OptionError, clamp_forces, headline, plot_base, resolve_pass, workpiece_model
+from clampopt.runs._common import (OptionError, clamp_forces, headline, plot_base, plot_path, resolve_pass,
+                                  workpiece_model)
 
 SETTLED_REVOLUTIONS = 10  # the time domain's peak is also reported after this many revolutions
 
@@ -39,6 +40,7 @@ class Lobes:
     speeds_rpm: np.ndarray
     curves: dict  # label -> (critical_depth_m, kind)
     resolved_min_rpm: float  # below it the intervals give < 6 a period of the fastest mode (this pass)
+    convergence: object | None = None  # LobeConvergence of this pass: the doubled intervals, measured
 
 
 @dataclass(frozen=True)
@@ -66,9 +68,8 @@ class SimulateRun:
 
     @property
     def worst_position(self) -> int:
-        """Sampled position with the largest normal contact motion |d_z|."""
-        d = self.response.contact_displacement_m[..., 2]
-        return int(np.argmax(np.abs(d).max(axis=(1, 2))))
+        """Sampled position of the worst lift-off (:func:`worst_liftoff`)."""
+        return worst_liftoff(self.response.contact_displacement_m, self.springs.static.normal_approach_m)[0]
 
     def time_domain_peaks_m(self) -> tuple[float, float]:
         """Peak |d_z| over the whole time domain and after ``SETTLED_REVOLUTIONS`` revolutions."""
@@ -96,9 +97,13 @@ class SimulateRun:
         return self.nonlinear.worst()
 
     def motion_run(self) -> plots.MotionRun:
-        """The contact motion at the worst sampled position, for :func:`clampopt.io.plots.contact_motion`."""
-        w, s = self.worst_position, self.setup
-        return plots.MotionRun(f"pass {self.pass_index}, tool at {s.fronts_m[w] * 1e3:.0f} mm", s.time_s,
+        """The contact motion at the worst lift-off position of the pass (:func:`worst_liftoff`: the
+        position where the contact closest to lift-off comes closest), for
+        :func:`clampopt.io.plots.contact_motion`; the label names that contact and its ratio."""
+        s = self.setup
+        w, c, ratio = worst_liftoff(self.response.contact_displacement_m, self.springs.static.normal_approach_m)
+        return plots.MotionRun(f"pass {self.pass_index}, tool at {s.fronts_m[w] * 1e3:.0f} mm "
+                               f"(worst lift-off: {self.case.fixture.names[c]}, d_z/δ_z {ratio:.2f})", s.time_s,
                                self.response.contact_displacement_m[w], self.springs.static.normal_approach_m[w])
 
     def default_path(self, results_dir: str | Path | None = None) -> Path:
@@ -124,14 +129,15 @@ class SimulateRun:
 
     def plot(self, path: str | Path, cutting_force: bool = True) -> list[Path]:
         """Next to ``path``: ``lobes.png``, ``nonlinear.png``, ``time_domain.png`` (when run),
-        ``cutting_force.png`` (unless ``cutting_force`` is false) and ``contact_motion.png``."""
+        ``cutting_force.png`` (unless ``cutting_force`` is false) and ``contact_motion.png``, each
+        prefixed with the result file's stem when that is not ``simulate`` (:func:`plot_path`)."""
         case, s, k, forces = self.case, self.setup, self.pass_index, self.clamp_forces_n
         base, names, out = plot_base(path, "simulate.h5"), case.fixture.names, []
         if self.lobes is not None:
             n = case.workpiece.tool_path.n_passes
             labels = {"pass": f"pass {k}", "first": "pass 1 (first)", "last": f"pass {n} (last)"}
             order = sorted(self.lobes.curves, key=lambda key: {"first": 1, "pass": k, "last": n}[key])
-            out.append(plots.lobes(base.with_name("lobes.png"), self.lobes.speeds_rpm,
+            out.append(plots.lobes(plot_path(base, "simulate", "lobes.png"), self.lobes.speeds_rpm,
                                    {labels[key]: self.lobes.curves[key] for key in order},
                                    case.cutting.spindle_speed_rpm, s.axial_depth_m,
                                    resonance_speeds_rpm(case, k, forces),
@@ -141,26 +147,42 @@ class SimulateRun:
             w = self.nonlinear_worst_position()
             r, nl = self.nonlinear.results[w], self.nonlinear
             out.append(plots.nonlinear(
-                base.with_name("nonlinear.png"), names, r.min_normal_force_per_rev_n, r.max_normal_force_per_rev_n,
+                plot_path(base, "simulate", "nonlinear.png"), names, r.min_normal_force_per_rev_n, r.max_normal_force_per_rev_n,
                 r.static_normal_force_n, r.mean_position, r.transient_revolutions,
                 headline(case, k, f"nonlinear contacts at the worst of {len(nl.positions)} positions, tool at "
                                   f"{s.fronts_m[nl.positions[w]] * 1e3:.0f} mm", forces),
                 nonlinear_verdict_text(nl, s), nl.stable))
         if self.time_domain is not None:
             td = self.time_domain
-            out.append(plots.time_domain(base.with_name("time_domain.png"), names, td.front_m * 1e3,
+            out.append(plots.time_domain(plot_path(base, "simulate", "time_domain.png"), names, td.front_m * 1e3,
                                          td.contact_displacement_m, self.springs.static.normal_approach_m[0],
                                          td.cutting_force_n,
                                          headline(case, k, "time domain over the whole pass (regenerative chip)",
                                                   forces)))
         if cutting_force:
-            out.append(plots.cutting_force(base.with_name("cutting_force.png"), s.time_s, s.force_n,
+            out.append(plots.cutting_force(plot_path(base, "simulate", "cutting_force.png"), s.time_s, s.force_n,
                                            headline=headline(case, k, "milling force on the workpiece "
                                                                       "(two revolutions)")))
-        out.append(plots.contact_motion(base.with_name("contact_motion.png"), names, [self.motion_run()],
-                                        headline=headline(case, k, "dynamic motion at the contacts, worst position "
-                                                                   "(largest |d_z|)", forces)))
+        out.append(plots.contact_motion(plot_path(base, "simulate", "contact_motion.png"), names, [self.motion_run()],
+                                        headline=headline(case, k, "dynamic motion at the contacts, worst lift-off position "
+                                                                   "(largest d_z/δ_z)", forces)))
         return out
+
+
+def worst_liftoff(contact_displacement_m, static_approach_m) -> tuple[int, int, float]:
+    """``(position, contact, ratio)`` of the largest lift-off ratio ``max_t d_z / δ_z`` over the
+    sampled positions and contacts (eq. (23a): the contact opens where the dynamic normal
+    displacement ``d_z`` reaches the static approach ``δ_z``). ``contact_displacement_m``
+    ``(n_pos, n_t, n_c, 3)``, ``static_approach_m`` ``(n_pos, n_c)``. A contact without preload
+    (``δ_z <= 0``) opens at any ``d_z > 0`` (ratio inf). The position with the largest ``|d_z|``
+    is not this one in general: a large ``d_z`` at a stiff, heavily preloaded contact (or towards
+    the surface, ``d_z < 0``) says nothing about lift-off."""
+    dz = np.asarray(contact_displacement_m, float)[..., 2].max(axis=1)  # (n_pos, n_c)
+    delta = np.asarray(static_approach_m, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(delta > 0, dz / np.where(delta > 0, delta, 1.0), np.where(dz > 0, np.inf, 0.0))
+    p, c = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    return int(p), int(c), float(ratio[p, c])
 
 
 def nonlinear_verdict_text(nl, setup) -> str:
@@ -179,15 +201,15 @@ def nonlinear_verdict_text(nl, setup) -> str:
 
 def plot_comparison(runs: list[SimulateRun], results_dir: str | Path | None = None) -> Path:
     """``results/<stem>/contact_motion_<k1>_<k2>....png``: the contact motion of several
-    passes overlaid, each at its own worst position (largest |d_z|), as the single-pass plots."""
+    passes overlaid, each at its own worst lift-off position (:func:`worst_liftoff`), as the single-pass plots."""
     case = runs[0].case
     label = "_".join(str(r.pass_index) for r in runs)
     return plots.contact_motion(
         results.study_dir(case, results_dir) / f"contact_motion_{label}.png", case.fixture.names,
         [r.motion_run() for r in runs],
         headline=headline(case, None, f"dynamic motion at the contacts, passes "
-                                      f"{', '.join(str(r.pass_index) for r in runs)}, each at its worst position "
-                                      "(largest |d_z|)", runs[0].clamp_forces_n))
+                                      f"{', '.join(str(r.pass_index) for r in runs)}, each at its worst lift-off "
+                                      "position (largest d_z/δ_z)", runs[0].clamp_forces_n))
 
 
 def resonance_speeds_rpm(case: Case, pass_index: int, clamp_forces_n) -> list[tuple[float, str]]:
@@ -204,7 +226,7 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
     """Lobes of this pass, and of the first and last pass when they differ from it, over the
     configuration's speed range (``analysis.lobes_min_rpm .. lobes_max_rpm``). ``progress``:
     see :func:`run_simulate`."""
-    from clampopt.checks.chatter import cutting_point_system, pass_lobes, resolved_min_speed_rpm
+    from clampopt.checks.chatter import cutting_point_system, lobe_convergence, pass_lobes, resolved_min_speed_rpm
 
     p = progress or _Silent()
     an = case.analysis
@@ -219,7 +241,9 @@ def pass_lobes_all(case: Case, pass_index: int, setup, dyn, clamp_forces_n, prog
             p.step(f"lobes of pass {other}")
     resolved = resolved_min_speed_rpm(cutting_point_system(case, setup, dyn, 0), case.cutting.flutes,
                                       an.chatter_intervals)
-    return Lobes(speeds, curves, resolved)
+    p.note(f"lobes of pass {pass_index}: convergence in the intervals")
+    convergence = lobe_convergence(case, setup, dyn, speeds, curves["pass"][0])
+    return Lobes(speeds, curves, resolved, convergence)
 
 
 class _Silent:

@@ -16,6 +16,7 @@ import numpy as np
 
 from clampopt.io import results
 from clampopt.model.case import Case
+from clampopt.registry import PASS_SOURCES
 from clampopt.runs._common import OptionError, plot_base, resolve_pass
 from clampopt.toolpath.source import PassSamples
 from clampopt.toolpath.stripes import stripe_program
@@ -53,7 +54,7 @@ class ToolpathRun:
         return out
 
     def write(self, path: str | Path) -> Path:
-        """``toolpath.h5``: ``/toolpath`` (see the README's HDF5 layout)."""
+        """``toolpath.h5``: ``/toolpath`` (docs/hdf5.md)."""
         s = self.samples
         with results.result_file(path, self.case, "toolpath", self.pass_index) as f:
             g = f.create_group("toolpath")
@@ -86,7 +87,7 @@ class ToolpathRun:
 
     def plot(self, path: str | Path) -> list[Path]:
         """``toolpath.png``: the passes in plan, the height map with the chosen pass, its engagement."""
-        from clampopt.io.toolpath_plots import toolpath_figure
+        from clampopt.io.plots.toolpath import toolpath_figure
 
         out = plot_base(path, "toolpath.h5").with_suffix(".png")
         return [toolpath_figure(out, self, title=f"{self.case.stem}: tool path, pass {self.pass_index} of "
@@ -129,7 +130,7 @@ def run_toolpath(case: Case, pass_index: int | str = 1) -> ToolpathRun:
     """The passes of ``case``'s tool path and pass ``pass_index`` in detail (no forces)."""
     k = resolve_pass(case, pass_index)
     tp = case.tool_path
-    samples = case.workpiece.pass_samples(case, k, case.analysis.sample_spacing_m)
+    samples = PASS_SOURCES.get(tp.source)(case, k, case.analysis.sample_spacing_m)
     if tp.source == "stripes":
         h, x, y = _stripe_height_map(case, k)
     else:

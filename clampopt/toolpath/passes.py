@@ -28,6 +28,7 @@ import numpy as np
 
 from clampopt.kernels.dexel import KIND_ARC, KIND_LINE
 from clampopt.model.geometry import Box, MassProperties, Workpiece
+from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.engagement import SegmentIndex, engagement_at, point_and_tangent, sub_segment
 from clampopt.toolpath.gcode import GcodeError, Move, Program, parse_program
 from clampopt.toolpath.source import Engagement, PassSamples, pass_frame_rows, static_knots
@@ -130,6 +131,12 @@ class GcodeToolPath:
         level = 1 + sum(z > p.z_m + LEVEL_TOL_M for z in self.levels_z_m)
         rank = sum(1 for q in self.passes[:pass_index] if abs(q.z_m - p.z_m) <= LEVEL_TOL_M)
         return level, rank
+
+    def pass_label(self, pass_index: int) -> str:
+        """Where pass ``k`` lies, for titles and tables: a program has levels but no stripes,
+        ``'level 3'`` (``passes: levels``, one pass a level) or ``'level 3, cut 2 of the level'``."""
+        level, rank = self.level_and_stripe(pass_index)
+        return f"level {level}" if self.passes_mode == "levels" else f"level {level}, cut {rank} of the level"
 
     def description(self) -> str:
         return (f"G-code program {self.program_path} ({len(self.program.moves)} moves; passes: {self.passes_mode}, "
@@ -238,8 +245,12 @@ class GcodeWorkpiece(Workpiece):
         tp = self.tool_path
         return mass_properties(self.block, self.density_kg_per_m3, tp.move_moments.sum(axis=0))
 
-    def pass_samples(self, case, pass_index: int, spacing_m: float) -> PassSamples:
-        return self.tool_path.pass_samples(pass_index, spacing_m, self.density_kg_per_m3)
+
+
+@PASS_SOURCES.register("gcode", "a G-code program (tool_path_gcode: in the configuration)")
+def gcode_pass_samples(case, pass_index: int, spacing_m: float) -> PassSamples:
+    """The program's pass ``k`` sampled every ``spacing_m`` at most (:meth:`GcodeToolPath.pass_samples`)."""
+    return case.tool_path.pass_samples(pass_index, spacing_m, case.workpiece.density_kg_per_m3)
 
 
 # --------------------------------------------------------------------------- building
