@@ -206,8 +206,8 @@ def bench_chatter_check(case) -> None:
     """The deciding chatter check of one candidate (pass 1): the active positions (the search),
     every position by the norm bound (the certificate), every position by the eigenvalues
     (the reported margins)."""
-    from clampopt.checks.chatter_advice import dynamics_at, max_depth
-    from clampopt.checks.chatter_check import PassChatter
+    from clampopt.checks.chatter.advice import dynamics_at, max_depth
+    from clampopt.checks.chatter.deciding import PassChatter
     from clampopt.checks.stability import PassEvaluator
 
     ev = PassEvaluator(case, 1, "liftoff-restraint")

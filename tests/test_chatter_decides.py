@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from clampopt.checks.chatter import critical_depth, cutting_point_system, milling_cut, monodromy_spectral_radius
-from clampopt.checks.chatter_advice import dynamics_at
-from clampopt.checks.chatter_check import PassChatter, radius_bound
+from clampopt.checks.chatter.advice import dynamics_at
+from clampopt.checks.chatter.deciding import PassChatter, radius_bound
 from clampopt.checks.criteria import Checks, get_criterion
 from clampopt.checks.nonlinear import simulate_nonlinear
 from clampopt.checks.regeneration import growth_per_tooth, regen_system

@@ -149,3 +149,17 @@ def test_report_renders_in_a_headless_browser(study, tmp_path):
         dest = Path(os.environ["CLAMPOPT_TEST_ARTEFACTS"])
         dest.mkdir(parents=True, exist_ok=True)
         shutil.copy(shot, dest / "report_screenshot.png")
+
+
+def test_report_gives_a_programs_axial_depth_not_nan(tmp_path):
+    """A G-code run's report names the program's axial depth (its engagement), not 'a_p nan mm'."""
+    from tests.test_toolpath import SMALL, gcode_config
+    cfg = gcode_config(tmp_path, SMALL, edit=lambda d: d["analysis"].update(criterion="liftoff-restraint"))
+    results = tmp_path / "results"
+    assert main(["optimize", str(cfg), "--pass", "1", "--quiet"]) in (0, 4)
+    assert main(["simulate", str(cfg), "--pass", "1", "--no-plots", "-o",
+                 str(results / "case" / "pass-001" / "simulate.h5")]) == 0
+    out = tmp_path / "report.html"
+    assert main(["report", str(cfg), "-o", str(out)]) == 0
+    html = out.read_text()
+    assert "a_p nan" not in html and "a_p up to 5 mm (the program's engagement" in html

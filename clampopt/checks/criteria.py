@@ -8,7 +8,7 @@ stable before unstable; among stable ones the smaller norm; among unstable ones,
 statically feasible before infeasible, no static lift-off before lift-off, no chatter before
 chatter, fewer unbounded utilisations, the smaller total violation, the smaller norm.
 
-Chatter (docs/model.md Section 7, check 5, :mod:`clampopt.checks.chatter_check`) decides under
+Chatter (docs/model.md Section 7, check 5, :mod:`clampopt.checks.chatter.deciding`) decides under
 every criterion (``analysis.chatter: decide``, the default): a candidate whose monodromy
 spectral radius reaches 1 at a sampled position that cuts is unstable, limiting check
 'chatter', and a candidate is stable only when chatter was evaluated and found absent. With

@@ -21,7 +21,7 @@ are found once per fixture (convex hull of the homogenised generators), after wh
 optimiser calls: everything that does not depend on the clamp forces is computed once. It
 computes the checks its criterion needs (:mod:`clampopt.checks.criteria`; all of them with
 ``all_checks``) and leaves the verdict, and the ranking of candidates, to the criterion.
-Chatter decides under every criterion (:mod:`clampopt.checks.chatter_check`): in the inner
+Chatter decides under every criterion (:mod:`clampopt.checks.chatter.deciding`): in the inner
 loop it is evaluated last, only for a candidate that every other deciding check holds, at the
 active positions (proved by the norm bound where it can); with ``all_checks`` at every
 position that cuts, by the eigenvalues.
@@ -172,9 +172,9 @@ class PassEvaluator:
 
     @property
     def chatter(self):
-        """The pass's :class:`~clampopt.checks.chatter_check.PassChatter` (active positions)."""
+        """The pass's :class:`~clampopt.checks.chatter.deciding.PassChatter` (active positions)."""
         if self._chatter is None:
-            from clampopt.checks.chatter_check import PassChatter
+            from clampopt.checks.chatter.deciding import PassChatter
 
             self._chatter = PassChatter(self.case, self.setup)
         return self._chatter

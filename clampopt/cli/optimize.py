@@ -13,7 +13,7 @@ from clampopt.cli._common import (EXIT_INFEASIBLE, EXIT_UNSTABLE, ConfigArg, NoP
                                   named_forces, registry_help, writing)
 from clampopt.cli.simulate import print_nonlinear
 from clampopt.cli.stability import CRITERION_HELP
-from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
+from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.io import results
 from clampopt.registry import OPTIMIZERS
 from clampopt.cli._progress import Progress, compile_notice

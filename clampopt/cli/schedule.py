@@ -12,7 +12,7 @@ import typer
 
 from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, OutOpt, fail, library_errors, load,
                                   named_forces, writing)
-from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
+from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.runs.optimize import parse_pass_range
 from clampopt.io import results
 from clampopt.runs.schedule import (MissingPassesError, MixedInputsError, compact_ranges, default_steps, ranges_text,

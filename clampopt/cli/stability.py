@@ -11,7 +11,7 @@ import typer
 from clampopt.cli._common import (EXIT_UNSTABLE, ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, PassOpt, library_errors,
                                   load, named_forces, parse_clamp_forces, registry_help, table, writing)
 from clampopt.cli.simulate import print_nonlinear
-from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
+from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import verdict_text
 from clampopt.runs.stability import deciding_checks_text, run_stability

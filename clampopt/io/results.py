@@ -116,7 +116,7 @@ def result_file(path: str | Path, case: Case, command: str, pass_index: int, inp
             f.attrs["pass_index"] = int(pass_index)
             f.attrs["schema_version"] = SCHEMA_VERSION
             if not case.analysis.chatter_decides:  # said first: nothing here is certified against chatter
-                from clampopt.checks.chatter_check import CHATTER_OFF_WARNING
+                from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 
                 f.attrs["warning"] = CHATTER_OFF_WARNING
             for key, value in (inputs or {}).items():
@@ -562,6 +562,9 @@ def write_chatter(parent: h5py.Group, ch, setup) -> None:
     put(g, "position_index", ch.position_index, "1")
     put(g, "tool_position_m", setup.tool_position_m[ch.position_index], "m")
     put(g, "spectral_radius_at", ch.spectral_radius, "1")
+    if getattr(ch, "axial_depth_m", None) is not None:
+        put(g, "axial_depth_m", ch.axial_depth_m, "m", "axial depth of cut at each checked position (a G-code "
+            "program's engagement; 0: in air)")
     put(g, "kind", list(ch.kind), "", "critical multiplier: hopf (complex), flip (real < 0), fold (real > 0)")
     put(g, "intervals_per_period", ch.intervals_per_period, "1")
     put(g, "method", ch.method, "", "discretisation (clampopt.registry.CHATTER_METHODS)")

@@ -226,11 +226,11 @@ def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions
 
 
 def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:
-    """The run with its chatter figures (:func:`clampopt.checks.chatter_advice.chatter_limit`):
+    """The run with its chatter figures (:func:`clampopt.checks.chatter.advice.chatter_limit`):
     the chatter-free depth at the answer (the depth ratio, the chatter margin in depth); when
     the answer chatters, the advice at the upper bounds (the stiffest fixture the bounds
     allow) with the nearest chatter-free speeds, also in the message."""
-    from clampopt.checks.chatter_advice import chatter_limit
+    from clampopt.checks.chatter.advice import chatter_limit
 
     m, s = run.result.margins, run.options.settings
     upper = run.case.fixture.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)[1]

@@ -499,10 +499,14 @@ class _Builder:
             d = yaml.safe_load(str(f.attrs.get("config_yaml", ""))) or {}
             rpm = float(d.get("cutting", {}).get("spindle_speed_rpm", np.nan))
             ap_mm = float(d.get("cutting", {}).get("axial_depth_mm", np.nan))
+            ap_text = f"a_p {ap_mm:g} mm"
+            if not np.isfinite(ap_mm) and "chatter/axial_depth_m" in g:  # a G-code program: its engagement
+                ap_mm = float(np.max(g["chatter/axial_depth_m"][()])) * 1e3
+                ap_text = f"a_p up to {ap_mm:g} mm (the program's engagement at the checked positions)"
             out = []
             if "chatter" in g:
                 rho = float(g["chatter/spectral_radius"][()])
-                out.append(f"<p>simulate.h5: chatter spectral radius {rho:.3f} at {rpm:g} rpm, a_p {ap_mm:g} mm "
+                out.append(f"<p>simulate.h5: chatter spectral radius {rho:.3f} at {rpm:g} rpm, {ap_text} "
                            f"({'chatter-free' if rho < 1 else 'CHATTERS'}; margin 1 − ρ = {1 - rho:.3f})</p>")
             if "lobes" in g:
                 lob = g["lobes"]

@@ -42,7 +42,7 @@ class StabilityRun:
     setup: PassSetup
     margins: Margins
     check: object | None = None  # NonlinearPassResult at every sampled position (certified criterion)
-    chatter_limit: object | None = None  # ChatterAdvice at the forces (clampopt.checks.chatter_advice)
+    chatter_limit: object | None = None  # ChatterAdvice at the forces (clampopt.checks.chatter.advice)
 
     @property
     def stable(self) -> bool:
@@ -124,7 +124,7 @@ def _with_chatter_limit(run: StabilityRun) -> StabilityRun:
     """The chatter figures at the forces checked (the advice when they chatter)."""
     from dataclasses import replace
 
-    from clampopt.checks.chatter_advice import chatter_limit
+    from clampopt.checks.chatter.advice import chatter_limit
 
     return replace(run, chatter_limit=chatter_limit(run.case, run.setup, run.margins, run.clamp_forces_n))
 

@@ -29,7 +29,7 @@ class NonlinearOracle:
     ``check(F, full=False)`` integrates the active positions (most recent failure first) and
     stops at the first failure; ``full=True`` integrates every position in the same order,
     also stopping at the first failure. Chatter decides as well (``analysis.chatter:
-    decide``, :mod:`clampopt.checks.chatter_check`), as a lazy constraint: ``full`` checks and
+    decide``, :mod:`clampopt.checks.chatter.deciding`), as a lazy constraint: ``full`` checks and
     ``confirm`` always evaluate it (every position that cuts); the search's checks only once a
     confirmation has found chatter (``chatter_in_search``), at the chatter check's active
     positions, before the integrations once chatter has failed more often than they have in
@@ -48,9 +48,9 @@ class NonlinearOracle:
 
     @property
     def chatter(self):
-        """The pass's :class:`~clampopt.checks.chatter_check.PassChatter` (active positions)."""
+        """The pass's :class:`~clampopt.checks.chatter.deciding.PassChatter` (active positions)."""
         if self._chatter is None:
-            from clampopt.checks.chatter_check import PassChatter
+            from clampopt.checks.chatter.deciding import PassChatter
 
             self._chatter = PassChatter(self.case, self.setup)
         return self._chatter

@@ -1,4 +1,5 @@
-"""Chatter as a deciding check of every criterion (docs/model.md Section 7, check 5).
+"""Chatter as a deciding check of every criterion (docs/model.md Section 7, check 5): the
+spectral radius of each candidate at every sampled position that cuts.
 
 A candidate's cut chatters when the monodromy matrix of the regenerative delay equation
 (docs/model.md Section 6, :mod:`clampopt.checks.chatter`) has a spectral radius ``rho >= 1``
@@ -31,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clampopt.checks.chatter import (_at_speed, _kind, _structure, chatter_method, cutting_point_system,
-                                     milling_cut)
+from clampopt.checks.chatter.cases import RESOLVED_INTERVALS_PER_PERIOD, cutting_point_system, milling_cut
+from clampopt.checks.chatter.discretisations import chatter_method
+from clampopt.checks.chatter.lobes import _at_speed, _kind
+from clampopt.checks.chatter.system import _structure
 from clampopt.registry import CHATTER_METHODS
 
 #: the first line of every result file, report and terminal output under ``analysis.chatter: report``
@@ -101,8 +104,6 @@ def resolving_intervals(case, configured: int) -> int:
     discretisation loses the lobes: 51 % off near 1000 rpm on the example at 40 intervals),
     at most 400. The fixture modes are slower than the tool's in the examples; a faster one is
     covered by the lobe note of ``simulate --lobes``."""
-    from clampopt.checks.chatter import RESOLVED_INTERVALS_PER_PERIOD
-
     f_max = max((ax.natural_frequency_hz for ax in case.spindle), default=0.0)
     tooth_period_s = 60.0 / (case.cutting.flutes * case.cutting.spindle_speed_rpm)
     need = int(np.ceil(RESOLVED_INTERVALS_PER_PERIOD * f_max * tooth_period_s))

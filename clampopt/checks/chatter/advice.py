@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clampopt.checks.chatter import critical_depth, monodromy_spectral_radius, resolved_min_speed_rpm, stability_lobes
+from clampopt.checks.chatter.cases import resolved_min_speed_rpm
+from clampopt.checks.chatter.lobes import critical_depth, monodromy_spectral_radius, stability_lobes
 
 #: the lobes' critical depth must exceed the configured depth by this factor at a suggested speed
 SPEED_MARGIN = 1.05
@@ -111,7 +112,7 @@ def _holds_everywhere(chatter, dyn, rpm: float) -> bool:
 
 def chatter_advice(case, chatter, dyn, clamp_forces_n) -> ChatterAdvice:
     """:class:`ChatterAdvice` of a pass (``chatter``: its
-    :class:`~clampopt.checks.chatter_check.PassChatter`, ``dyn`` the dynamics at ``clamp_forces_n``)."""
+    :class:`~clampopt.checks.chatter.deciding.PassChatter`, ``dyn`` the dynamics at ``clamp_forces_n``)."""
     an = case.analysis
     rpm = chatter.rpm
     depth = max((chatter.cuts[int(p)][1] for p in chatter.positions), default=0.0)
@@ -152,7 +153,7 @@ def chatter_limit(case, setup, margins, clamp_forces_n, advice_forces_n=None) ->
     the full advice (depth and speeds) at ``advice_forces_n`` (default ``clamp_forces_n``;
     ``optimize`` gives the upper bounds); else the chatter-free depth at the forces (speeds not
     searched: nan). None when chatter was not evaluated or the statics have no solution."""
-    from clampopt.checks.chatter_check import PassChatter
+    from clampopt.checks.chatter.deciding import PassChatter
     from clampopt.model.statics import StaticInfeasibleError
 
     if margins.chatter_stable is None or not margins.statically_feasible:
