@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clampopt.checks.chatter.cases import resolved_min_speed_rpm
-from clampopt.checks.chatter.lobes import critical_depth, monodromy_spectral_radius, stability_lobes
+from clampopt.checks.chatter.lobes import critical_depth, stability_lobes
 
 #: the lobes' critical depth must exceed the configured depth by this factor at a suggested speed
 SPEED_MARGIN = 1.05
@@ -83,16 +83,18 @@ class ChatterAdvice:
 
 
 def _radius(chatter, dyn, p: int, rpm: float, depth: float) -> float:
-    system, cut, _ = chatter.system_at(dyn, p)
-    return monodromy_spectral_radius(system, rpm, depth, cut, chatter.intervals, method=chatter.method_name)
+    """The spectral radius at ``p`` (or the norm bound where it proves it below 1)."""
+    return chatter.radius(dyn, int(p), depth, rpm)[0]
 
 
-def max_depth(chatter, dyn, rtol: float = 1e-3) -> tuple[float, int]:
-    """(``a_lim``, limiting position) at the configured speed (module docstring)."""
+def max_depth(chatter, dyn, rtol: float = 1e-3, known=None) -> tuple[float, int]:
+    """(``a_lim``, limiting position) at the configured speed (module docstring); ``known``:
+    the exact chatter verdict at these forces, when computed already (its worst position is
+    searched first)."""
     rpm = chatter.rpm
     if len(chatter.positions) == 0:
         return math.inf, -1
-    first = chatter.check(dyn, exact=True)
+    first = known if known is not None and np.all(known.exact) else chatter.check(dyn, exact=True)
     order = [first.worst_position] + [int(p) for p in chatter.positions if int(p) != first.worst_position]
     a_lim, at = math.inf, -1
     for p in order:
@@ -110,13 +112,13 @@ def _holds_everywhere(chatter, dyn, rpm: float) -> bool:
     return all(_radius(chatter, dyn, int(p), rpm, chatter.cuts[int(p)][1]) < 1.0 for p in chatter.positions)
 
 
-def chatter_advice(case, chatter, dyn, clamp_forces_n) -> ChatterAdvice:
+def chatter_advice(case, chatter, dyn, clamp_forces_n, known=None) -> ChatterAdvice:
     """:class:`ChatterAdvice` of a pass (``chatter``: its
     :class:`~clampopt.checks.chatter.deciding.PassChatter`, ``dyn`` the dynamics at ``clamp_forces_n``)."""
     an = case.analysis
     rpm = chatter.rpm
     depth = max((chatter.cuts[int(p)][1] for p in chatter.positions), default=0.0)
-    a_lim, at = max_depth(chatter, dyn)
+    a_lim, at = max_depth(chatter, dyn, known=known)
     lo, hi, n = an.lobes_min_rpm, an.lobes_max_rpm, an.lobes_speeds
     below = above = math.nan
     resolved = 0.0
@@ -164,7 +166,7 @@ def chatter_limit(case, setup, margins, clamp_forces_n, advice_forces_n=None) ->
             f = np.asarray(clamp_forces_n if advice_forces_n is None else advice_forces_n, float)
             return chatter_advice(case, chatter, dynamics_at(case, setup, f), f)
         f = np.asarray(clamp_forces_n, float)
-        a_lim, at = max_depth(chatter, dynamics_at(case, setup, f))
+        a_lim, at = max_depth(chatter, dynamics_at(case, setup, f), known=margins.chatter)
     except StaticInfeasibleError:
         return None
     an = case.analysis

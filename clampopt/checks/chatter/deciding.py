@@ -137,11 +137,15 @@ class PassChatter:
                                           int(self.positions[-1])}))
         self.evaluations = 0
 
-    def _one(self, dyn, p: int, exact: bool) -> tuple[float, bool, str]:
+    def radius(self, dyn, p: int, depth_m: float | None = None, spindle_speed_rpm: float | None = None,
+               exact: bool = False) -> tuple[float, bool, str]:
+        """(spectral radius or the bound (C1) that proves it below 1, exact?, kind) at position
+        ``p``, at its own depth and the configured speed unless given."""
         cut, depth = self.cuts[p]
         system = cutting_point_system(self.case, self.setup, dyn, p)
-        speed = _at_speed(self.method, _structure(system), self.rpm, cut, self.intervals)
-        phi = self.method.monodromy(depth, speed.speed_map)
+        rpm = self.rpm if spindle_speed_rpm is None else float(spindle_speed_rpm)
+        speed = _at_speed(self.method, _structure(system), rpm, cut, self.intervals)
+        phi = self.method.monodromy(depth if depth_m is None else float(depth_m), speed.speed_map)
         if not exact:
             b = radius_bound(phi)
             if b < 1.0:
@@ -149,6 +153,9 @@ class PassChatter:
         ev = np.linalg.eigvals(phi)
         k = int(np.argmax(np.abs(ev)))
         return float(abs(ev[k])), True, _kind(complex(ev[k]))
+
+    def _one(self, dyn, p: int, exact: bool) -> tuple[float, bool, str]:
+        return self.radius(dyn, p, exact=exact)
 
     def check(self, dyn, positions=None, exact: bool = False, stop: bool = False) -> ChatterVerdict:
         """Spectral radius at ``positions`` (default: every position that cuts); ``exact``:
