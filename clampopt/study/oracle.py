@@ -58,15 +58,12 @@ class NonlinearOracle:
     def chatter_holds(self, clamp_forces_n, full: bool = False):
         """The chatter check at ``F`` (None when ``analysis.chatter: report``): the active
         positions (``full``: every position that cuts), norm bound or eigenvalues."""
-        from clampopt.checks.stability import uncapped
-        from clampopt.model.response import pass_dynamics, static_along_pass
+        from clampopt.checks.chatter.advice import dynamics_at
 
         if not self.case.analysis.chatter_decides:
             return None
         self.chatter_checks += 1
-        f = np.asarray(clamp_forces_n, float)
-        case = uncapped(self.case)
-        dyn = pass_dynamics(case, self.setup, f, static_along_pass(self.setup, f))
+        dyn = dynamics_at(self.case, self.setup, clamp_forces_n)
         return self.chatter.check(dyn) if full else self.chatter.check_active(dyn)
 
     def _one(self, f: np.ndarray, p: int) -> bool:
