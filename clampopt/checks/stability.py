@@ -263,7 +263,7 @@ class PassEvaluator:
         if all_checks:  # every position that cuts, eigenvalues
             verdict_c = self.chatter.check(r.dyn, exact=True)
         elif not self.chatter_in_search:
-            decides = False  # the screen's inner loop: the certified search decides chatter
+            decides = False  # chatter is a lazy constraint: the answer's full evaluation decides it
         elif decides and self.rule.verdict(checks).stable:  # last, and only where the rest holds
             verdict_c = self.chatter.check_active(r.dyn)
         chatter_rho = float("nan") if verdict_c is None else verdict_c.max_spectral_radius
