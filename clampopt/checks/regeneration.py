@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clampopt.kernels.nonlinear import RegenSystem
-from clampopt.model.cutting import pass_frame, tool_params
+from clampopt.model.cutting import tool_params
 
 #: growth factor per tooth period above 1 that counts as growing vibration in the time
 #: history (the linear stability boundary itself is the monodromy spectral radius's job)
@@ -57,20 +57,13 @@ def tool_omega_max_rad_per_s(case) -> float:
     return max((ax.omega_rad_per_s for ax in case.spindle), default=0.0)
 
 
-def _frame(case, setup, p: int) -> np.ndarray:
-    if setup.frames is not None:
-        return np.asarray(setup.frames[p], float)
-    return pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
-                      case.cutting.down_milling).rotation
-
-
 def regen_system(case, setup, position_index: int, steps_per_rev: int, dt_s: float,
                  load_scale: float = 1.0) -> RegenSystem:
     """The :class:`~clampopt.kernels.nonlinear.RegenSystem` of a sampled position (R1, R2):
     its engagement, pass frame and cutting point, the spindle–tool modes of the
     configuration, the delay of one tooth period (``steps_per_rev`` must be a multiple of
     the flutes). ``load_scale`` scales the cut's axial slices (a deeper cut)."""
-    from clampopt.model.response import point_map
+    from clampopt.model.response import point_map, position_frame
 
     p = int(position_index)
     cut = case.cutting
@@ -79,7 +72,7 @@ def regen_system(case, setup, position_index: int, steps_per_rev: int, dt_s: flo
                          f"the {cut.flutes} flutes")
     tool = tool_params(cut, engagement=setup.engagement[p])
     tool = tool._replace(dz_m=np.ascontiguousarray(tool.dz_m * float(load_scale)))
-    frame = _frame(case, setup, p)
+    frame = position_frame(case, setup, p)
     arm = setup.tool_position_m[p] - setup.masses[p].center_of_mass_m
     to_pass = frame @ point_map(arm)  # (3, 6): q -> workpiece displacement at the cut, pass frame
     axes = {"x": 0, "y": 1, "z": 2}

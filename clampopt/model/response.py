@@ -77,6 +77,15 @@ class PassSetup:
         return len(self.fronts_m)
 
 
+def position_frame(case: Case, setup: PassSetup, position_index: int) -> np.ndarray:
+    """(3, 3) pass-frame rows x_p, y_p, z_p at a sampled position: the source's (a program's
+    feed direction) or, without per-position frames, the tool path's."""
+    if setup.frames is not None:
+        return np.asarray(setup.frames[position_index], float)
+    return pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
+                      case.cutting.down_milling).rotation
+
+
 def pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
                steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
     """Precompute a pass: sampled positions (start and end included, spacing at most

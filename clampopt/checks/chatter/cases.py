@@ -19,15 +19,10 @@ def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
     spindle–tool oscillators (workpiece axes, rotated into the pass frame) plus the rigid
     fixture modes at that position (contact springs at that moment's preloads, Rayleigh
     damping), each mode's cutting-point displacement taken from its mass-normalised shape."""
-    from clampopt.model.cutting import pass_frame
-    from clampopt.model.response import point_map
+    from clampopt.model.response import point_map, position_frame
 
     p = position_index
-    if setup.frames is not None:
-        frame = setup.frames[p]
-    else:
-        frame = pass_frame(case.tool_path.pass_direction, case.tool_path.stripe_direction,
-                           case.cutting.down_milling).rotation
+    frame = position_frame(case, setup, p)
     w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[p], setup.mass_matrix[p])
     omega = np.sqrt(np.maximum(w2, 0.0))
     zeta = case.damping.ratio(np.where(omega > 0, omega, 1.0))

@@ -154,9 +154,6 @@ class PassChatter:
         k = int(np.argmax(np.abs(ev)))
         return float(abs(ev[k])), True, _kind(complex(ev[k]))
 
-    def _one(self, dyn, p: int, exact: bool) -> tuple[float, bool, str]:
-        return self.radius(dyn, p, exact=exact)
-
     def check(self, dyn, positions=None, exact: bool = False, stop: bool = False) -> ChatterVerdict:
         """Spectral radius at ``positions`` (default: every position that cuts); ``exact``:
         eigenvalues everywhere (else the bound (C1) where it proves stability); ``stop``: at
@@ -166,7 +163,7 @@ class PassChatter:
         idx = np.array([p for p in idx if p in self.cuts], int)
         rho, ex, kinds, done = [], [], [], []
         for p in idx:
-            r, e, k = self._one(dyn, int(p), exact)
+            r, e, k = self.radius(dyn, int(p), exact=exact)
             rho.append(r)
             ex.append(e)
             kinds.append(k)
