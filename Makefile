@@ -40,12 +40,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/clampopt optimize configs/pocket.yaml --pass first --no-plots --quiet -o $(VENV)/warmup/optimize.h5 > /dev/null
 	touch $(STAMP)
 
-# the whole suite (CI); test-fast leaves out the tests marked slow (pyproject.toml)
+# the whole suite (CI); test-fast leaves out the tests marked slow (pyproject.toml). Both run
+# on every core (pytest-xdist; TEST_JOBS=0 runs in this process, e.g. for a debugger)
+TEST_JOBS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist worksteal
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow"
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist worksteal -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py

@@ -109,26 +109,17 @@ def test_certified_first_pass_holds_everywhere_and_097_fails(pocket, certified_f
 
 @pytest.mark.slow
 def test_no_direction_beats_the_certified_answer_by_3_percent(pocket, certified_first_pass):
-    """Ten directions spread over the quadrant (within the 1-64 kN box), bisection on the
-    norm along each with the full nonlinear check at every position."""
+    """Sixteen directions spread over the quadrant: the points of norm 0.97 and 0.8 ||F*|| on
+    each fail the full nonlinear simulation (every position, no early exit). The criteria need
+    not be monotone along a ray (docs/model.md 8.4), so two scales a ray are checked. (Until
+    issue 29 this bisected ten rays to 1 %: 75 s for eight integrations a ray; this is 32.)"""
     setup, res = certified_first_pass
-    for th in np.linspace(math.atan2(1000, 64000), math.atan2(64000, 1000), 12)[1:-1]:
-        d = np.array([math.cos(th), math.sin(th)])
-        lo = max(1000.0 / d[0], 1000.0 / d[1])
-        hi = min(64000.0 / d[0], 64000.0 / d[1])
-        holds = lambda s: simulate_pass_nonlinear(pocket, setup, s * d).stable  # noqa: E731
-        if not holds(hi):
-            continue
-        if holds(lo):
-            assert lo >= 0.97 * res.norm_n
-            continue
-        while hi / lo > 1.01:
-            mid = math.sqrt(lo * hi)
-            if holds(mid):
-                hi = mid
-            else:
-                lo = mid
-        assert hi >= 0.97 * res.norm_n, f"direction {np.degrees(th):.1f} deg holds at {hi:.0f} N"
+    for th in np.linspace(math.atan2(1000, 64000), math.atan2(64000, 1000), 18)[1:-1]:
+        for scale in (0.97, 0.8):
+            forces = scale * res.norm_n * np.array([math.cos(th), math.sin(th)])
+            assert 1000.0 <= forces.min() and forces.max() <= 64000.0  # inside the search box
+            assert not simulate_pass_nonlinear(pocket, setup, forces).stable, \
+                f"direction {np.degrees(th):.1f} deg holds at {forces.round()} N"
 
 
 @pytest.mark.slow
