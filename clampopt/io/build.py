@@ -18,6 +18,7 @@ from clampopt.model.dynamics import RayleighDamping, SpindleAxis
 from clampopt.model.fixture import Fixture, contact_frames
 from clampopt.model.geometry import Box, ToolPath, Workpiece
 from clampopt.model.contact_laws import MaterialPair
+from clampopt.model.uncertainty import UncertaintySet
 from clampopt.registry import CHATTER_METHODS, CONTACT_LAWS, CRITERIA, WORKPIECE_MODELS
 from clampopt.io.schema import UNIT_SUFFIXES, AnalysisSpec, BoxSpec, ConfigSpec, ContactSpec, DampingSpec, ElementSpec
 
@@ -232,4 +233,13 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
                       if a is not None),
         analysis=build_analysis(cfg.analysis),
         optimizer=cfg.optimizer,
+        uncertainty=build_uncertainty(cfg),
     )
+
+
+def build_uncertainty(cfg: ConfigSpec):
+    """The ``uncertainty`` section as an :class:`~clampopt.model.uncertainty.UncertaintySet`
+    (None when omitted or when every input is exact)."""
+    if cfg.uncertainty is None or cfg.uncertainty.is_exact():
+        return None
+    return UncertaintySet.from_spec(cfg.uncertainty, sum(c.kind == "clamp" for c in cfg.fixture.contacts))

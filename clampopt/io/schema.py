@@ -369,6 +369,62 @@ class AnalysisSpec(Strict):
     flexible: FlexibleSpec = Field(default=FlexibleSpec(), description="finite-element workpiece settings")
 
 
+class UncertaintySpec(Strict):
+    """Inputs as they are known on a shop floor (docs/robustness.md gives typical ranges and
+    their sources). Every field is optional; an omitted one is exact. Relative scatters are
+    fractions (0.15 = +-15 %)."""
+
+    friction_coefficient: Optional[tuple[float, float]] = Field(
+        default=None, description="[low, high] static friction coefficient at every contact (e.g. [0.15, 0.25] "
+                                  "for steel on aluminium, dry)")
+    cutting_coefficients: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every "
+                                        "cutting-force coefficient (+-; 0.15-0.25 from a survey)")
+    spindle_frequency: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every spindle-tool "
+                                     "mode's natural frequency")
+    spindle_stiffness: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every spindle-tool "
+                                     "mode's stiffness")
+    spindle_damping_ratio: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every "
+                                         "spindle-tool mode's damping ratio")
+    contact_stiffness: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every contact's "
+                                     "stiffness (the fixture modes' stiffness)")
+    fixture_damping_ratio: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of the fixture "
+                                         "modes' damping (Rayleigh alpha and beta together)")
+    clamp_force_accuracy: Union[float, list[float]] = Field(
+        default=0.0, description="relative accuracy of the actuators' force (one for all clamps, or one per clamp): "
+                                 "the certificate holds at F (1 - accuracy)")
+    density: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of the workpiece density (mass)")
+    samples: int = Field(default=24, ge=0, le=4096, description="quasi-random scenarios the worst-case search "
+                                                                "tries besides the corners")
+
+    @model_validator(mode="after")
+    def _ranges(self):
+        mu = self.friction_coefficient
+        if mu is not None:
+            if mu[0] > mu[1]:
+                raise ValueError(f"friction_coefficient: lower {mu[0]:g} > upper {mu[1]:g}: give [low, high]")
+            if mu[0] <= 0:
+                raise ValueError(f"friction_coefficient: the range [{mu[0]:g}, {mu[1]:g}] reaches 0: without static "
+                                 "friction no clamp force holds the workpiece against a tangential cutting force, "
+                                 "so the answer cannot exist; give a lower bound > 0")
+            if mu[1] > 5:
+                raise ValueError(f"friction_coefficient: upper {mu[1]:g} is not a friction coefficient (at most 5; "
+                                 "a percentage? write 0.25 for 25 %)")
+        acc = self.clamp_force_accuracy
+        for a in (acc if isinstance(acc, list) else [acc]):
+            if not 0 <= a < 1:
+                hint = " (a percentage? write 0.05 for 5 %)" if a >= 1 else ""
+                raise ValueError(f"clamp_force_accuracy: {a:g} is not a relative accuracy in [0, 1){hint}")
+        return self
+
+    def is_exact(self) -> bool:
+        """No input is uncertain (the deterministic answer)."""
+        acc = self.clamp_force_accuracy
+        return (self.friction_coefficient is None and not any(
+            (self.cutting_coefficients, self.spindle_frequency, self.spindle_stiffness, self.spindle_damping_ratio,
+             self.contact_stiffness, self.fixture_damping_ratio, self.density))
+            and not any(acc if isinstance(acc, list) else [acc]))
+
+
 class ConfigSpec(Strict):
     name: str = Field(default="", description="label only")
     description: str = Field(default="", description="label only")
@@ -386,6 +442,8 @@ class ConfigSpec(Strict):
     fixture_damping: DampingSpec = Field(description="Rayleigh damping of the fixtured workpiece")
     optimizer: OptimizerSpec = Field(default=OptimizerSpec(), description="optimiser settings (Table 5)")
     analysis: AnalysisSpec = Field(default=AnalysisSpec(), description="analysis settings")
+    uncertainty: Optional[UncertaintySpec] = Field(default=None, description="uncertain inputs: the answer is "
+                                                   "certified over the set (docs/robustness.md); omitted: exact")
 
     @model_validator(mode="after")
     def _one_tool_path(self):

@@ -180,9 +180,21 @@ def _location_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
                         f"{6 - len(free)}, need 6, the 3-2-1 principle); left free: {what}")]
 
 
+def _uncertainty_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
+    """A per-clamp ``uncertainty.clamp_force_accuracy`` has one entry a clamp."""
+    u = cfg.uncertainty
+    if u is None or not isinstance(u.clamp_force_accuracy, list):
+        return []
+    n_clamps = sum(c.kind == "clamp" for c in cfg.fixture.contacts)
+    if len(u.clamp_force_accuracy) in (1, n_clamps):
+        return []
+    return [ConfigIssue("uncertainty.clamp_force_accuracy", u.clamp_force_accuracy,
+                        f"one accuracy for all clamps or one per clamp ({n_clamps} clamps in fixture.contacts)")]
+
+
 def physical_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
     """Checks beyond types: geometry, element references, location, tool path."""
-    issues = _geometry_issues(cfg) + _contact_issues(cfg)
+    issues = _geometry_issues(cfg) + _contact_issues(cfg) + _uncertainty_issues(cfg)
     if not issues:
         issues += _location_issues(cfg)
     # tool path produces at least one pass (BoxSpec already forbids an empty pocket; the

@@ -24,6 +24,7 @@ from clampopt.model.geometry import ToolPath, Workpiece
 
 if TYPE_CHECKING:
     from clampopt.io.schema import ConfigSpec, OptimizerSpec
+    from clampopt.model.uncertainty import UncertaintySet
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,7 @@ class Case:
     spindle: tuple[SpindleAxis, ...]
     analysis: Analysis
     optimizer: "OptimizerSpec"  # = clampopt.study.optimize.Settings (forces in N already)
+    uncertainty: "UncertaintySet | None" = None  # the uncertain inputs (None: exact)
 
     @property
     def sha256(self) -> str:

@@ -101,6 +101,8 @@ class OptimizeRun:
     refined: object | None = None  # RefineResult
     continuation: "Continuation | None" = None
     chatter_limit: object | None = None  # ChatterAdvice: chatter-free depth (and speeds when it chatters)
+    robust: object | None = None  # RobustRecord: the uncertainty set the answer holds over
+    answer_margins: object | None = None  # AnswerMargins: how far from failure the answer is
 
     @property
     def stable(self) -> bool:
@@ -220,6 +222,11 @@ def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions
     crit = CRITERIA.get(o.criterion)
     if start is not None and o.method != "rays":
         raise OptionError(f"continuation needs --method rays (given {o.method})")
+    if case.uncertainty is not None:
+        from clampopt.runs.robust import run_robust
+
+        solve = _run_certified if getattr(crit, "certified", False) else _run_fast
+        return with_chatter_limit(run_robust(case, k, o, crit, progress, start, solve))
     if getattr(crit, "certified", False):
         return with_chatter_limit(_run_certified(case, k, o, crit, progress, start))
     return with_chatter_limit(_run_fast(case, k, o, crit, progress, start))
@@ -244,9 +251,15 @@ def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:
     return replace(run, chatter_limit=lim)
 
 
-def _run_fast(case: Case, k: int, o: OptimizeOptions, crit, progress, start) -> OptimizeRun:
-    """A fast criterion's answer (and its ``--verify`` / ``--refine``)."""
-    ev = PassEvaluator(case, k, o.criterion)
+def _run_fast(case: Case, k: int, o: OptimizeOptions, crit, progress, start, scenarios=None) -> OptimizeRun:
+    """A fast criterion's answer (and its ``--verify`` / ``--refine``); ``scenarios``: holding
+    in every one of them (:mod:`clampopt.study.robust`)."""
+    if scenarios is None:
+        ev = PassEvaluator(case, k, o.criterion)
+    else:
+        from clampopt.study.robust import ScenarioEvaluator, evaluator_member
+
+        ev = ScenarioEvaluator(case.uncertainty, [evaluator_member(case, k, o.criterion, sc) for sc in scenarios])
     if start is not None:
         from clampopt.study.certify import rays
 
@@ -284,13 +297,21 @@ def crit_nonlinear():
     return CRITERIA.get("nonlinear")
 
 
-def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress, start=None) -> OptimizeRun:
+def _run_certified(case: Case, k: int, o: OptimizeOptions, crit, progress, start=None,
+                   scenarios=None) -> OptimizeRun:
     from clampopt.study.certify import NonlinearOracle
 
-    ev = PassEvaluator(case, k, crit.screen, screen=True)  # the certified search decides chatter
+    if scenarios is None:
+        ev = PassEvaluator(case, k, crit.screen, screen=True)  # the certified search decides chatter
+        oracle = NonlinearOracle(case, ev.setup)
+    else:
+        from clampopt.study.robust import ScenarioEvaluator, ScenarioOracle, evaluator_member, oracle_member
+
+        ev = ScenarioEvaluator(case.uncertainty, [evaluator_member(case, k, crit.screen, sc, screen=True)
+                                                  for sc in scenarios])
+        oracle = ScenarioOracle(case.uncertainty, [oracle_member(case, k, sc) for sc in scenarios])
     s = o.settings
     lower, upper = case.fixture.clamp_bounds(s.lower_bound_n, s.upper_bound_ceiling_n)
-    oracle = NonlinearOracle(case, ev.setup)
     lin, cont = None, Continuation("global")
     if start is not None:  # continuation: no fast start, a local certified search from the neighbour
         if start.active_positions is not None:

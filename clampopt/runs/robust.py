@@ -1,0 +1,102 @@
+"""A pass's answer over the configuration's uncertainty set (:mod:`clampopt.study.robust`,
+docs/robustness.md): the scenario-set rounds around the ordinary searches, the worst case
+at each answer, and the answer reported on the nominal case with the set's record."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from clampopt.model.uncertainty import SEARCHED, Scenario
+from clampopt.study.robust import (MAX_ROUNDS, RobustRecord, ScenarioEvaluator, evaluator_member, input_names,
+                                   oracle_member, worst_scenarios)
+
+
+def deciding_check(case, k: int, criterion: str, certified: bool):
+    """``(scenario, applied forces) -> holds?`` under the deciding criterion: the full
+    nonlinear check at every position (certified) or the fast criterion with every check."""
+    if certified:
+        return lambda sc, f: bool(oracle_member(case, k, sc).check.confirm(f).stable)
+    return lambda sc, f: bool(evaluator_member(case, k, criterion, sc).check(f, all_checks=True).stable)
+
+
+def infeasible_inputs(case, k: int, criterion: str, certified: bool, upper_n) -> list[str]:
+    """The inputs that alone make the upper bounds fail (each at its worst, the others
+    nominal; a searched input at both ends of its range)."""
+    uset, holds = case.uncertainty, deciding_check(case, k, criterion, certified)
+    out = []
+    if uset.friction_range is not None and not holds(Scenario(friction_coefficient=uset.friction_range[0]), upper_n):
+        out.append(f"friction_coefficient (at {uset.friction_range[0]:g})")
+    if uset.cutting_scatter and not holds(Scenario(cutting_factor=1 + uset.cutting_scatter), upper_n):
+        out.append(f"cutting_coefficients (x{1 + uset.cutting_scatter:g})")
+    for i in uset.searched:
+        for sign in (-1.0, 1.0):
+            f = np.ones(len(SEARCHED))
+            f[i] = 1 + sign * uset.scatter[i]
+            if not holds(Scenario(factors=tuple(f)), upper_n):
+                out.append(f"{SEARCHED[i]} (x{f[i]:g})")
+                break
+    if np.any(uset.clamp_accuracy) and not holds(Scenario(), uset.applied_forces_n(upper_n)):
+        out.append("clamp_force_accuracy")
+    return out
+
+
+def run_robust(case, k: int, o, crit, progress, start, solve):
+    """``solve(case, k, o, crit, progress, start, scenarios=...)`` (the ordinary search over a
+    scenario set) in rounds until the worst-case search at the answer finds no failing
+    scenario (at most :data:`MAX_ROUNDS`)."""
+    uset = case.uncertainty
+    certified = bool(getattr(crit, "certified", False))
+    screen = crit.screen if certified else o.criterion
+    holds = deciding_check(case, k, o.criterion, certified)
+    scenarios = [uset.worst_corner()]
+    tried = checked = 0
+    verified, wc, message = False, None, ""
+    for rnd in range(1, MAX_ROUNDS + 1):
+        run = solve(case, k, o, crit, progress, start, scenarios=scenarios)
+        if not run.result.stable:
+            upper = case.fixture.clamp_bounds(o.settings.lower_bound_n, o.settings.upper_bound_ceiling_n)[1]
+            names = infeasible_inputs(case, k, o.criterion, certified, upper)
+            message = ("no clamp forces within the bounds hold over the uncertainty set"
+                       + (f": infeasible because of {', '.join(names)}" if names else
+                          ": no single input alone; their combination"))
+            break
+        wc = worst_scenarios(case, k, run.result.clamp_forces_n, holds, screen, known=scenarios)
+        tried, checked = tried + len(wc.tried), checked + len(wc.checked)
+        if progress:
+            progress(f"robust round {rnd}: {len(scenarios)} scenarios, worst case tried {len(wc.tried)}, "
+                     + ("none fails" if wc.failing is None else f"fails at {wc.failing.describe()}"))
+        if wc.failing is None:
+            verified = True
+            break
+        scenarios.append(wc.failing)
+    else:
+        message = (f"the worst-case search still found a failing scenario after {MAX_ROUNDS} rounds: "
+                   "not certified over the uncertainty set")
+    worst = wc.worst if wc is not None else scenarios[0]
+    score = float(wc.scores.max()) if wc is not None and len(wc.scores) else float("nan")
+    record = RobustRecord(list(scenarios), rnd, worst, score, tried, checked, verified, uset.clamp_accuracy.copy(),
+                          message)
+    return _on_nominal(case, k, o, run, record, certified, crit)
+
+
+def _on_nominal(case, k, o, run, record, certified, crit):
+    """The answer reported with the set's worst margins, on the nominal case (its setup for
+    the plots and the chatter figures); unverified over the set: not stable."""
+    from clampopt.checks.criteria import with_yield
+
+    f = run.result.clamp_forces_n
+    ev = ScenarioEvaluator(case.uncertainty, [evaluator_member(case, k, crit.screen if certified else o.criterion, s)
+                                              for s in record.scenarios])
+    margins = ev(f, all_checks=True)
+    if certified and run.check is not None:
+        margins = with_yield(crit.verdict(margins, run.check))
+    stable = bool(run.result.stable and record.verified and margins.stable)
+    result = replace(run.result, margins=margins, stable=stable,
+                     message=run.result.message or record.message)
+    nominal = evaluator_member(case, k, o.criterion if not certified else crit.screen, Scenario())
+    return replace(run, case=case, setup=nominal.check.setup, result=result, robust=record)
+
+
+__all__ = ["run_robust", "input_names"]

@@ -1,0 +1,246 @@
+"""The robust certificate (docs/model.md Section 9, docs/robustness.md): the smallest clamp
+forces that hold the deciding criterion at every sampled position for every input of the
+uncertainty set, set at ``F`` and delivered at ``F (1 - accuracy)``.
+
+A scenario-set (cutting-plane) method:
+
+1. the set starts with the monotone inputs' worst corner at the nominal searched inputs
+   (:meth:`~clampopt.model.uncertainty.UncertaintySet.worst_corner`);
+2. the pass is solved with a check that holds only when it holds in every scenario of the set
+   (:class:`ScenarioOracle` for the certified criterion, :class:`ScenarioEvaluator` for a fast
+   one): the ordinary searches, unchanged;
+3. the worst case at that answer is searched over the non-monotone inputs
+   (:func:`worst_scenarios`: the box's corners up to 6 inputs, else its axis points, plus
+   ``samples`` Halton points, ranked by the largest utilisation or chatter spectral radius of
+   the fast checks), and the deciding check is run at the worst three; a failing one joins
+   the set and the pass is solved again (at most :data:`MAX_ROUNDS` rounds).
+
+Every round's answer holds in every scenario of the set, so the answers grow monotonically;
+the search stops when no tried scenario fails. The out-of-sample validation (tests and
+``benchmarks``) draws the whole set at random, monotone inputs included.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from clampopt.checks.stability import PassEvaluator
+from clampopt.model.case import Case
+from clampopt.model.response import pass_setup
+from clampopt.model.statics import StaticInfeasibleError
+from clampopt.model.uncertainty import SEARCHED, Scenario, UncertaintySet, perturbed
+
+#: scenario-set rounds at most (each adds the worst scenario found at the previous answer)
+MAX_ROUNDS = 5
+#: scenarios the deciding check is run at, per round (the fast checks rank them)
+CHECKED_PER_ROUND = 3
+#: corners of the searched box are tried up to this many searched inputs (2^6 = 64)
+MAX_CORNER_INPUTS = 6
+
+
+def halton(n: int, dim: int) -> np.ndarray:
+    """The first ``n`` points of the Halton sequence in [0, 1)^dim (bases: the first primes)."""
+    from clampopt.study.certify import _halton
+
+    return _halton(n, dim)
+
+
+@dataclass
+class Member:
+    """One scenario of the set: its case, pass setup and check (evaluator or oracle)."""
+
+    scenario: Scenario
+    case: Case
+    check: object
+
+
+class _Members:
+    """The scenarios of a set and the forces their actuators deliver."""
+
+    def __init__(self, uset: UncertaintySet, members: list[Member]):
+        self.uset, self.members = uset, members
+
+    def applied(self, clamp_forces_n) -> np.ndarray:
+        return self.uset.applied_forces_n(clamp_forces_n)
+
+    def promote(self, i: int) -> None:
+        """Member ``i`` failed: try it first next time."""
+        if i:
+            self.members.insert(0, self.members.pop(i))
+
+
+class ScenarioOracle(_Members):
+    """``F -> holds?`` in every scenario of the set (the certified criterion's
+    :class:`~clampopt.study.oracle.NonlinearOracle` of each), at ``F (1 - accuracy)``."""
+
+    @property
+    def order(self) -> list[int]:
+        return sorted({p for m in self.members for p in m.check.order})
+
+    @property
+    def simulations(self) -> int:
+        return sum(m.check.simulations for m in self.members)
+
+    def check(self, clamp_forces_n, full: bool = False):
+        f = self.applied(clamp_forces_n)
+        for i, m in enumerate(self.members):
+            ok, at = m.check.check(f, full)
+            if not ok:
+                self.promote(i)
+                return False, at
+        return True, None
+
+    def confirm(self, clamp_forces_n):
+        """The certificate in every scenario; the first failing one's record, else the
+        worst-corner scenario's (the set's first)."""
+        f = self.applied(clamp_forces_n)
+        first = None
+        for i, m in enumerate(list(self.members)):
+            cert = m.check.confirm(f)
+            if not cert.stable:
+                self.promote(i)
+                return cert
+            first = first or cert
+        return first
+
+
+class ScenarioEvaluator(_Members):
+    """A fast criterion's evaluator over the set: the margins of the scenario that ranks worst
+    at ``F (1 - accuracy)``, reported at the forces set (``F``). Anything else is the nominal
+    member's (the first): setup, criterion, ranking."""
+
+    def __getattr__(self, name):
+        if name in ("members", "uset"):
+            raise AttributeError(name)
+        return getattr(self.members[0].check, name)
+
+    @property
+    def chatter_in_search(self) -> bool:
+        return self.members[0].check.chatter_in_search
+
+    @chatter_in_search.setter
+    def chatter_in_search(self, value: bool) -> None:
+        for m in self.members:
+            m.check.chatter_in_search = value
+
+    @property
+    def evaluations(self) -> int:
+        return sum(m.check.evaluations for m in self.members)
+
+    def _worst(self, f, ms):
+        key = self.members[0].check.rank_key
+        return replace(max(ms, key=key), clamp_forces_n=np.asarray(f, float))
+
+    def __call__(self, clamp_forces_n, all_checks: bool = True):
+        a = self.applied(clamp_forces_n)
+        return self._worst(clamp_forces_n, [m.check(a, all_checks=all_checks) for m in self.members])
+
+    def batch(self, clamp_forces_n, all_checks: bool = False):
+        f = np.asarray(clamp_forces_n, float)
+        a = f * (1.0 - self.uset.clamp_accuracy)[None, :]
+        per = [m.check.batch(a, all_checks=all_checks) for m in self.members]
+        return [self._worst(f[i], [p[i] for p in per]) for i in range(len(f))]
+
+
+def scenario_case(case: Case, scenario: Scenario) -> Case:
+    """The scenario's case, with no uncertainty left in it."""
+    return replace(perturbed(case, scenario), uncertainty=None)
+
+
+def evaluator_member(case: Case, k: int, criterion: str, scenario: Scenario, screen: bool = False) -> Member:
+    c = scenario_case(case, scenario)
+    return Member(scenario, c, PassEvaluator(c, k, criterion, screen=screen))
+
+
+def oracle_member(case: Case, k: int, scenario: Scenario) -> Member:
+    from clampopt.study.oracle import NonlinearOracle
+
+    c = scenario_case(case, scenario)
+    return Member(scenario, c, NonlinearOracle(c, pass_setup(c, k)))
+
+
+def candidate_scenarios(uset: UncertaintySet) -> list[Scenario]:
+    """The scenarios the worst-case search tries: the searched box's corners (up to
+    :data:`MAX_CORNER_INPUTS` inputs; more: its 2k axis points), ``samples`` Halton points
+    in the box and its centre, each with the monotone inputs at their worst corner."""
+    k = len(uset.searched)
+    units: list[np.ndarray] = [np.zeros(k)]
+    if k:
+        if k <= MAX_CORNER_INPUTS:
+            units += [np.array(c, float) for c in itertools.product((-1.0, 1.0), repeat=k)]
+        else:
+            units += [s * np.eye(k)[i] for i in range(k) for s in (-1.0, 1.0)]
+        units += list(2.0 * halton(uset.samples, k) - 1.0)
+    return [uset.worst_corner(uset.factors_at(u)) for u in units]
+
+
+def fast_score(case: Case, k: int, scenario: Scenario, clamp_forces_n, criterion: str) -> float:
+    """How close the scenario is to failing at the answer under the fast checks: the largest
+    of the deciding utilisation and the chatter spectral radius (1: on the limit; inf: no
+    static equilibrium)."""
+    try:
+        m = evaluator_member(case, k, criterion, scenario).check(clamp_forces_n, all_checks=True)
+    except StaticInfeasibleError:
+        return float("inf")
+    rho = m.chatter_spectral_radius if np.isfinite(m.chatter_spectral_radius) else 0.0
+    return float(max(m.utilization, rho)) if m.statically_feasible else float("inf")
+
+
+@dataclass
+class WorstCase:
+    """The worst-case search at one answer."""
+
+    tried: list[Scenario]
+    scores: np.ndarray  # fast score of each tried scenario
+    checked: list[Scenario]  # those the deciding check ran at (worst first)
+    failing: Scenario | None  # the first of them that fails (None: all hold)
+    worst: Scenario = field(default_factory=Scenario)  # highest fast score
+
+
+def worst_scenarios(case: Case, k: int, clamp_forces_n, holds, screen_criterion: str,
+                    known: list[Scenario] = ()) -> WorstCase:
+    """The worst-case search at ``clamp_forces_n`` (module docstring, step 3): ``holds(scenario,
+    applied_forces)`` is the deciding check in that scenario; ``known`` scenarios are not tried
+    again."""
+    uset = case.uncertainty
+    applied = uset.applied_forces_n(clamp_forces_n)
+    tried = [s for s in candidate_scenarios(uset) if s not in known]
+    scores = np.array([fast_score(case, k, s, applied, screen_criterion) for s in tried])
+    order = np.argsort(-scores, kind="stable")
+    checked, failing = [], None
+    for i in order[:CHECKED_PER_ROUND]:
+        checked.append(tried[i])
+        if not holds(tried[i], applied):
+            failing = tried[i]
+            break
+    worst = tried[order[0]] if len(tried) else uset.worst_corner()
+    return WorstCase(tried, scores, checked, failing, worst)
+
+
+@dataclass
+class RobustRecord:
+    """What the robust search did for one pass (written under ``/optimize/robust``)."""
+
+    scenarios: list[Scenario]  # the set the answer was certified on (worst corner first)
+    rounds: int
+    worst: Scenario  # the worst case found at the answer (highest fast score)
+    worst_score: float
+    tried: int  # scenarios tried by the worst-case searches
+    checked: int  # deciding checks run by them
+    verified: bool  # the last worst-case search found no failing scenario
+    clamp_accuracy: np.ndarray
+    message: str = ""
+
+
+def input_names(uset: UncertaintySet) -> list[str]:
+    """The inputs that scatter, as the configuration names them."""
+    names = ["friction_coefficient"] if uset.friction_range is not None else []
+    if uset.cutting_scatter:
+        names.append("cutting_coefficients")
+    names += [SEARCHED[i] for i in uset.searched]
+    if np.any(uset.clamp_accuracy):
+        names.append("clamp_force_accuracy")
+    return names
