@@ -25,6 +25,9 @@ ifdef N_PASSES
 $(error N_PASSES is gone: the pass count comes from the config; use PASSES=A-B for a partial study)
 endif
 OPTIMIZE_ARGS ?=
+# an uncertainty set applied to CONFIG (docs/robustness.md): every pass and the schedule over it
+UNCERTAINTY ?=
+UNC_ARG := $(if $(UNCERTAINTY),--uncertainty $(UNCERTAINTY))
 # prerequisite that sets up the environment (tests running inside it set VENV_DEP= BIN=...)
 VENV_DEP ?= $(STAMP)
 
@@ -76,12 +79,12 @@ endif
 .PHONY: _study $(CHUNK_TARGETS)
 
 _study: $(CHUNK_TARGETS)
-	$(BIN)/clampopt schedule $(CONFIG) --pass $(FIRST)-$(LAST) $(SCHEDULE_ARGS)
+	$(BIN)/clampopt schedule $(CONFIG) --pass $(FIRST)-$(LAST) $(UNC_ARG) $(SCHEDULE_ARGS)
 
 $(CHUNK_TARGETS): _chunk-%:
 	@last=$$(( $* + $(CHUNK) - 1 )); if [ $$last -gt $(LAST) ]; then last=$(LAST); fi; \
 	PYTHONUNBUFFERED=1 CLAMPOPT_PROGRESS=plain $(BIN)/clampopt optimize $(CONFIG) --pass $*-$$last --skip-existing \
-	  --no-plots $(OPTIMIZE_ARGS) || [ $$? -eq 4 ]
+	  --no-plots $(UNC_ARG) $(OPTIMIZE_ARGS) || [ $$? -eq 4 ]
 
 # The same study through Snakemake (needs `pip install -e '.[workflow]'`; see docs/studies.md)
 CORES ?= 2

@@ -29,14 +29,14 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
     raise typer.Exit(code)
 
 
-def load(config: Path, quiet: bool = False) -> Case:
+def load(config: Path, quiet: bool = False, uncertainty: Path | None = None) -> Case:
     """The configuration, or exit 2 with the loader's message (file, field, value, allowed);
     unusual values and unusual but usable process inputs are warnings on stderr, and (unless
     ``quiet``) a stripe tool path's idealisation a note after the command's output (:func:`clampopt.toolpath.stripes.stripe_idealisation`)."""
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConfigWarning)
-            case = load_config(config)
+            case = load_config(config, uncertainty)
     except ConfigError as exc:
         fail(str(exc))
     for w in caught:
@@ -131,5 +131,8 @@ def registry_help(registry, what: str = "default: config") -> str:
 ConfigArg = typer.Argument(..., exists=False, help="YAML configuration (see configs/pocket.yaml)")
 PassOpt = typer.Option("first", "--pass", help="first, last or a pass number (1-based)")
 ForcesOpt = typer.Option(None, "--clamp-forces", help="clamp forces in N, comma-separated (default: config)")
+UncertaintyOpt = typer.Option(None, "--uncertainty", help="a YAML file of uncertain inputs (an uncertainty: "
+                              "section, docs/robustness.md): it replaces the configuration's own, and the answer "
+                              "is certified over it")
 OutOpt = typer.Option(None, "-o", "--output", help="result file (default results/<stem>/pass-<k>/<command>.h5)")
 NoPlotsOpt = typer.Option(False, "--no-plots", help="do not write plots")

@@ -9,7 +9,8 @@ from typing import Optional
 
 import typer
 
-from clampopt.cli._common import (EXIT_INFEASIBLE, EXIT_UNSTABLE, ConfigArg, NoPlotsOpt, OutOpt, fail, library_errors, load,
+from clampopt.cli._common import (EXIT_INFEASIBLE, EXIT_UNSTABLE, ConfigArg, NoPlotsOpt, OutOpt, UncertaintyOpt, fail,
+                                  library_errors, load,
                                   named_forces, registry_help, writing)
 from clampopt.cli.simulate import print_nonlinear
 from clampopt.cli.stability import CRITERION_HELP
@@ -17,7 +18,7 @@ from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.io import results
 from clampopt.registry import OPTIMIZERS
 from clampopt.cli._progress import Progress, compile_notice
-from clampopt.runs.optimize import (OptimizeRun, max_yield_utilization, optimize_options, parse_pass_range,
+from clampopt.runs.optimize import (OptimizeRun, with_margins, max_yield_utilization, optimize_options, parse_pass_range,
                                     reuse_reason, run_optimize_passes, stored_answers)
 from clampopt.runs._common import limiting_text, verdict_text
 from clampopt.runs.schedule import ranges_text
@@ -65,10 +66,15 @@ def optimize(config: Path = ConfigArg,
                                              help="compute nothing: print the passes of the range that "
                                                   "--skip-existing would compute (missing or computed from other "
                                                   "inputs), space-separated (the Snakemake workflow reads it)"),
+             margins: Optional[bool] = typer.Option(
+                 None, "--margins/--no-margins",
+                 help="the answer's margins: cutting-force growth, clamp-force drop and the sensitivity to each "
+                      "input (default: on for one pass, off for a range)"),
+             uncertainty: Optional[Path] = UncertaintyOpt,
              quiet: bool = typer.Option(False, "--quiet", help="no progress on stderr"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
     """Minimum clamping forces of a pass (exit 4 when nothing up to the bound ceiling is stable)."""
-    case = load(config, quiet=quiet)
+    case = load(config, quiet=quiet, uncertainty=uncertainty)
     with library_errors():
         passes = parse_pass_range(case, pass_)
         single = len(passes) == 1 and not _is_range(pass_)
@@ -96,6 +102,8 @@ def optimize(config: Path = ConfigArg,
     with library_errors(), Progress(len(todo), "pass", quiet, plain_notes=single) as bar:
         for run in run_optimize_passes(case, todo, options, bar.note, stored=stored_answers(case, options)):
             path = path_of(run.pass_index)
+            if (single if margins is None else margins) and run.result.stable:
+                run = with_margins(run)
             with writing(path):
                 run.write(path)
                 if single:
@@ -182,6 +190,15 @@ def print_optimum(run: OptimizeRun) -> None:
             typer.echo(f"{word}: the nonlinear contact check holds at {int(run.check.stable_at.sum())} of "
                        f"{len(run.check.stable_at)} sampled positions{below}; {c.simulations} integrations, "
                        f"{c.wall_time_s:.1f} s")
+    if run.robust is not None:
+        r = run.robust
+        word = "holds over" if r.verified and res.stable else "does NOT hold over"
+        typer.echo(f"uncertainty: the answer {word} the set ({len(r.scenarios)} scenarios certified, "
+                   f"{r.tried} ranked, {r.checked} checked in {r.rounds} rounds); worst case "
+                   f"{r.worst.describe()} (score {r.worst_score:.3f}); actuators at F (1 - accuracy)")
+    if run.answer_margins is not None:
+        for line in run.answer_margins.lines():
+            typer.echo(line)
     if not case.analysis.chatter_decides:
         typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
     if m.chatter_stable is not None:

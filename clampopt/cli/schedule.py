@@ -10,8 +10,8 @@ from typing import Optional
 import numpy as np
 import typer
 
-from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, OutOpt, fail, library_errors, load,
-                                  named_forces, writing)
+from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, OutOpt, UncertaintyOpt, fail,
+                                  library_errors, load, named_forces, writing)
 from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.runs.optimize import parse_pass_range
 from clampopt.io import results
@@ -29,16 +29,21 @@ def schedule(config: Path = ConfigArg,
                                                  help="step schedule of at most this many force settings, plus the "
                                                       "constant forces, each verified at every pass it covers "
                                                       "(default: one per level; 0: none)"),
-             safety_factor: float = typer.Option(1.0, "--safety-factor",
-                                                 help="factor on the maximum of the answers that a step starts from"),
+             safety_factor: Optional[float] = typer.Option(
+                 None, "--safety-factor",
+                 help="factor on the maximum of the answers that a step starts from (default 1: with an uncertainty "
+                      "set the answers and the steps are certified over it; without one, say 1 to accept no margin)"),
+             uncertainty: Optional[Path] = UncertaintyOpt,
              workers: int = typer.Option(2, "--workers", min=1, help="processes verifying the steps"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
     """Collect the passes' optimize.h5 into the clamping schedule (schedule.h5, schedule.csv
     and the plot): the per-pass answers, a step schedule and the constant forces, verified.
     Exit 6 when a pass of the range has no result yet, 2 when the results' inputs differ."""
-    case = load(config)
+    case = load(config, uncertainty=uncertainty)
     with library_errors():
         passes = parse_pass_range(case, pass_)
+    no_margin = safety_factor is None and case.uncertainty is None
+    safety_factor = 1.0 if safety_factor is None else safety_factor
     try:
         run = run_schedule(case, passes=passes, accept_mixed=accept_mixed)
     except MissingPassesError as exc:
@@ -66,6 +71,10 @@ def schedule(config: Path = ConfigArg,
                     "depth and spindle speeds", err=True, fg="red")
     if not case.analysis.chatter_decides:
         typer.secho(f"warning: {CHATTER_OFF_WARNING}", err=True, fg="yellow")
+    if no_margin and run.steps is not None:
+        typer.secho("warning: safety factor 1 and no uncertainty set: the steps sit on the answers' limits with no "
+                    "margin for inputs that are off; give an uncertainty set (docs/robustness.md) or "
+                    "--safety-factor 1 to say so", err=True, fg="yellow")
     with writing(path):
         run.write(path)
         if not no_plots:

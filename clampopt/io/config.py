@@ -73,9 +73,15 @@ def _validate(data: dict, source: str) -> ConfigSpec:
         raise from_validation_error(source, err) from None
 
 
-def parse_config(text: str, source: str = "<config>") -> Case:
-    """Parse YAML text into a :class:`Case` (raises :class:`ConfigError`)."""
+def parse_config(text: str, source: str = "<config>", uncertainty: str | Path | None = None) -> Case:
+    """Parse YAML text into a :class:`Case` (raises :class:`ConfigError`). ``uncertainty``: a
+    file whose ``uncertainty`` section (or whole mapping) replaces the configuration's; its
+    text joins the configuration's (so the digest of every result covers it)."""
     data = load_yaml(text, source)  # bounded: size, depth, aliases; duplicate keys refused
+    if uncertainty is not None and isinstance(data, dict):
+        section, extra = uncertainty_section(uncertainty)
+        data["uncertainty"] = section
+        text = text + extra
     if not isinstance(data, dict):
         raise ConfigError(source, [ConfigIssue("(top level)", type(data).__name__, "must be a mapping of sections")])
     issues = check_strings(data) + check_finite(data) + boolean_issues(data)
@@ -103,11 +109,36 @@ def boolean_issues(data, path: str = "") -> list[ConfigIssue]:
     return issues
 
 
-def load_config(path: str | Path) -> Case:
-    """Read and validate a configuration file (UTF-8, or UTF-16 with a byte-order mark; at most
-    :data:`clampopt.io.safe_yaml.MAX_FILE_BYTES`)."""
+def uncertainty_section(path: str | Path) -> tuple[dict, str]:
+    """The uncertainty set of an ``--uncertainty`` file (its ``uncertainty`` section, or the
+    whole mapping), validated with the file named in any error, and the text it adds to the
+    configuration's (commented, so the configuration's own text stays what it was)."""
+    from clampopt.io.schema import UncertaintySpec
+
     p = Path(path)
-    return parse_config(read_text(p), str(p))
+    text = read_text(p)
+    data = load_yaml(text, str(p))
+    if isinstance(data, dict) and set(data) == {"uncertainty"}:
+        data = data["uncertainty"]
+    if not isinstance(data, dict):
+        raise ConfigError(str(p), [ConfigIssue("(top level)", type(data).__name__,
+                                               "must be a mapping of uncertain inputs (or an uncertainty: section)")])
+    issues = check_strings(data) + check_finite(data) + boolean_issues(data)
+    if issues:
+        raise ConfigError(str(p), issues)
+    try:
+        UncertaintySpec.model_validate(data)
+    except ValidationError as err:
+        raise from_validation_error(str(p), err) from None
+    extra = f"\n# --uncertainty {p.name}:\n" + "".join(f"# {line}\n" for line in text.splitlines())
+    return data, extra
+
+
+def load_config(path: str | Path, uncertainty: str | Path | None = None) -> Case:
+    """Read and validate a configuration file (UTF-8, or UTF-16 with a byte-order mark; at most
+    :data:`clampopt.io.safe_yaml.MAX_FILE_BYTES`); ``uncertainty``: see :func:`parse_config`."""
+    p = Path(path)
+    return parse_config(read_text(p), str(p), uncertainty)
 
 
 def modified(case: Case, updates: dict) -> Case:

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator,
+                      model_validator)
 
 from clampopt.registry import CHATTER_METHODS, CONTACT_LAWS, CRITERIA, OPTIMIZERS, WORKPIECE_MODELS, Registry
 
@@ -396,25 +397,30 @@ class UncertaintySpec(Strict):
     samples: int = Field(default=24, ge=0, le=4096, description="quasi-random scenarios the worst-case search "
                                                                 "tries besides the corners")
 
-    @model_validator(mode="after")
-    def _ranges(self):
-        mu = self.friction_coefficient
-        if mu is not None:
-            if mu[0] > mu[1]:
-                raise ValueError(f"friction_coefficient: lower {mu[0]:g} > upper {mu[1]:g}: give [low, high]")
-            if mu[0] <= 0:
-                raise ValueError(f"friction_coefficient: the range [{mu[0]:g}, {mu[1]:g}] reaches 0: without static "
-                                 "friction no clamp force holds the workpiece against a tangential cutting force, "
-                                 "so the answer cannot exist; give a lower bound > 0")
-            if mu[1] > 5:
-                raise ValueError(f"friction_coefficient: upper {mu[1]:g} is not a friction coefficient (at most 5; "
-                                 "a percentage? write 0.25 for 25 %)")
-        acc = self.clamp_force_accuracy
+    @field_validator("friction_coefficient")
+    @classmethod
+    def _friction_range(cls, mu):
+        if mu is None:
+            return mu
+        if mu[0] > mu[1]:
+            raise ValueError(f"lower {mu[0]:g} > upper {mu[1]:g}: give [low, high]")
+        if mu[0] <= 0:
+            raise ValueError(f"the range reaches {mu[0]:g}: without static friction no clamp force holds the "
+                             "workpiece against a tangential cutting force, so the answer cannot exist; give a lower "
+                             "bound > 0")
+        if mu[1] > 5:
+            raise ValueError(f"upper {mu[1]:g} is not a friction coefficient (at most 5; a percentage? write 0.25 "
+                             "for 25 %)")
+        return mu
+
+    @field_validator("clamp_force_accuracy")
+    @classmethod
+    def _accuracy(cls, acc):
         for a in (acc if isinstance(acc, list) else [acc]):
             if not 0 <= a < 1:
                 hint = " (a percentage? write 0.05 for 5 %)" if a >= 1 else ""
-                raise ValueError(f"clamp_force_accuracy: {a:g} is not a relative accuracy in [0, 1){hint}")
-        return self
+                raise ValueError(f"{a:g} is not a relative accuracy in [0, 1){hint}")
+        return acc
 
     def is_exact(self) -> bool:
         """No input is uncertain (the deterministic answer)."""

@@ -1,4 +1,4 @@
-"""Uncertain inputs (docs/robustness.md, docs/model.md Section 9): the set, its scenarios and
+"""Uncertain inputs (docs/robustness.md, docs/model.md 8.7): the set, its scenarios and
 the case each scenario makes.
 
 A scenario is one value of every uncertain input, written as factors on the nominal case
@@ -8,7 +8,7 @@ divided, its element and workpiece stiffnesses multiplied), the fixture's Raylei
 and ``beta`` together, the density. The actuators' accuracy is not a scenario input: the
 certificate holds at ``F (1 - accuracy)`` in every scenario.
 
-Inputs split by what is known of their effect (docs/model.md 9.2):
+Inputs split by what is known of their effect (docs/model.md 8.7):
 
 * **monotone** ones, fixed at their worst corner: the friction coefficient at its lower
   bound (a smaller friction cone is a subset of the larger one: every slip and restraint

@@ -16,7 +16,7 @@ import numpy as np
 
 from clampopt.checks.criteria import with_yield
 from clampopt.checks.stability import PassEvaluator
-from clampopt.io import chatter_results, plots, results
+from clampopt.io import chatter_results, plots, results, robust_results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA, OPTIMIZERS
@@ -142,6 +142,10 @@ class OptimizeRun:
                 results.write_refine(g, self.refined, self.setup)
             if self.continuation is not None:
                 self.continuation.write(g)
+            if self.robust is not None:
+                robust_results.write_robust(g, self.robust)
+            if self.answer_margins is not None:
+                robust_results.write_margins(g, self.answer_margins)
         return Path(path)
 
     def _write_actuators(self, g) -> None:
@@ -230,6 +234,17 @@ def run_optimize(case: Case, pass_index: int | str = 1, options: OptimizeOptions
     if getattr(crit, "certified", False):
         return with_chatter_limit(_run_certified(case, k, o, crit, progress, start))
     return with_chatter_limit(_run_fast(case, k, o, crit, progress, start))
+
+
+def with_margins(run: OptimizeRun, sensitivity: bool = True) -> OptimizeRun:
+    """The run with its margins (:func:`clampopt.study.margins.answer_margins`) under the
+    deciding criterion on the nominal inputs."""
+    from clampopt.study.margins import answer_margins
+
+    crit = CRITERIA.get(run.options.criterion)
+    return replace(run, answer_margins=answer_margins(run.case, run.pass_index, run.result.clamp_forces_n,
+                                                      run.options.criterion, bool(getattr(crit, "certified", False)),
+                                                      sensitivity))
 
 
 def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:

@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from clampopt.model.uncertainty import SEARCHED, Scenario
+from clampopt.registry import CRITERIA
 from clampopt.study.robust import (MAX_ROUNDS, RobustRecord, ScenarioEvaluator, evaluator_member, input_names,
                                    oracle_member, worst_scenarios)
 
@@ -19,6 +20,27 @@ def deciding_check(case, k: int, criterion: str, certified: bool):
     if certified:
         return lambda sc, f: bool(oracle_member(case, k, sc).check.confirm(f).stable)
     return lambda sc, f: bool(evaluator_member(case, k, criterion, sc).check(f, all_checks=True).stable)
+
+
+def holds_over_set(case, k: int, clamp_forces_n, criterion: str, certified: bool) -> bool:
+    """Whether the setting ``clamp_forces_n`` holds over the case's uncertainty set at pass
+    ``k`` (a step of a schedule, the constant forces): :func:`failing_scenario` finds none."""
+    return failing_scenario(case, k, clamp_forces_n, criterion, certified) is None
+
+
+def failing_scenario(case, k: int, clamp_forces_n, criterion: str, certified: bool):
+    """A scenario of the uncertainty set where the setting ``clamp_forces_n`` fails at pass
+    ``k`` (None: none found): the deciding check at ``F (1 - accuracy)`` in the monotone worst
+    corner, then in the worst scenarios the worst-case search finds at that setting
+    (:func:`clampopt.study.robust.worst_scenarios`)."""
+    uset = case.uncertainty
+    screen = CRITERIA.get(criterion).screen if certified else criterion
+    check = deciding_check(case, k, criterion, certified)
+    f = np.asarray(clamp_forces_n, float)
+    corner = uset.worst_corner()
+    if not check(corner, uset.applied_forces_n(f)):
+        return corner
+    return worst_scenarios(case, k, f, check, screen, known=[corner]).failing
 
 
 def infeasible_inputs(case, k: int, criterion: str, certified: bool, upper_n) -> list[str]:
@@ -53,8 +75,13 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
     scenarios = [uset.worst_corner()]
     tried = checked = 0
     verified, wc, message = False, None, ""
+    first = None
     for rnd in range(1, MAX_ROUNDS + 1):
+        # every round searches as the pass would (a later round started locally from the previous
+        # round's answer found a worse branch and needed a round more: pocket-pads pass 1, 6613 N
+        # in 3 rounds and 34 s against 6409 N in 2 rounds and 14 s)
         run = solve(case, k, o, crit, progress, start, scenarios=scenarios)
+        first = first or run
         if not run.result.stable:
             upper = case.fixture.clamp_bounds(o.settings.lower_bound_n, o.settings.upper_bound_ceiling_n)[1]
             names = infeasible_inputs(case, k, o.criterion, certified, upper)
@@ -78,7 +105,7 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
     score = float(wc.scores.max()) if wc is not None and len(wc.scores) else float("nan")
     record = RobustRecord(list(scenarios), rnd, worst, score, tried, checked, verified, uset.clamp_accuracy.copy(),
                           message)
-    return _on_nominal(case, k, o, run, record, certified, crit)
+    return replace(_on_nominal(case, k, o, run, record, certified, crit), continuation=first.continuation)
 
 
 def _on_nominal(case, k, o, run, record, certified, crit):

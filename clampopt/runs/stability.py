@@ -107,7 +107,8 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     obj = CRITERIA.get(crit)
     if not getattr(obj, "certified", False):
         ev = PassEvaluator(case, k, crit, quasi_static=quasi_static)
-        return _with_chatter_limit(StabilityRun(case, k, forces, crit, quasi_static, ev.setup, ev(forces)))
+        return _over_set(_with_chatter_limit(StabilityRun(case, k, forces, crit, quasi_static, ev.setup,
+                                                          ev(forces))))
     if quasi_static:
         raise OptionError("--quasi-static: the nonlinear criterion is decided by the dynamic simulation; "
                           "use --criterion liftoff-restraint or paper")
@@ -116,8 +117,26 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
 
     ev = PassEvaluator(case, k, obj.screen)
     check = simulate_pass_nonlinear(case, ev.setup, forces)
-    return _with_chatter_limit(StabilityRun(case, k, forces, crit, False, ev.setup,
-                                            with_yield(obj.verdict(ev(forces), check)), check))
+    return _over_set(_with_chatter_limit(StabilityRun(case, k, forces, crit, False, ev.setup,
+                                                      with_yield(obj.verdict(ev(forces), check)), check)))
+
+
+def _over_set(run: StabilityRun) -> StabilityRun:
+    """With an uncertainty set, the verdict is over the set: the nominal checks above, and
+    :func:`clampopt.runs.robust.holds_over_set` (limiting check 'uncertainty set' when the
+    nominal inputs hold but a scenario of the set fails)."""
+    from dataclasses import replace
+
+    if run.case.uncertainty is None or run.quasi_static or not run.margins.stable:
+        return run
+    from clampopt.runs.robust import failing_scenario
+
+    certified = bool(getattr(CRITERIA.get(run.criterion), "certified", False))
+    sc = failing_scenario(run.case, run.pass_index, run.clamp_forces_n, run.criterion, certified)
+    if sc is None:
+        return run
+    return replace(run, margins=replace(run.margins, stable=False, limiting_check="uncertainty set",
+                                        limiting_contact=f"the scenario {sc.describe()}"))
 
 
 def _with_chatter_limit(run: StabilityRun) -> StabilityRun:
@@ -135,7 +154,8 @@ def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | No
     included, as ``stability``). A certified one: the nonlinear check at every sampled position,
     stopping at the first that fails, with the yield constraint under ``contact_yield:
     enforce`` (:class:`clampopt.study.certify.NonlinearOracle`); the fast checks, which do not
-    decide there, are left out. Unstable when the clamps cannot hold the workpiece statically."""
+    decide there, are left out. Unstable when the clamps cannot hold the workpiece statically.
+    With an uncertainty set: over the set (:func:`clampopt.runs.robust.holds_over_set`)."""
     from clampopt.model.statics import StaticInfeasibleError
 
     require_rigid(case, "stability")
@@ -143,6 +163,13 @@ def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | No
     forces = clamp_forces(case, clamp_forces_n)
     crit = criterion_name(case, criterion)
     obj = CRITERIA.get(crit)
+    if case.uncertainty is not None:  # over the set (docs/robustness.md)
+        from clampopt.runs.robust import holds_over_set
+
+        try:
+            return holds_over_set(case, k, forces, crit, bool(getattr(obj, "certified", False)))
+        except StaticInfeasibleError:
+            return False
     try:
         if not getattr(obj, "certified", False):
             return bool(PassEvaluator(case, k, crit)(forces).stable)

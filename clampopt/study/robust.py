@@ -1,4 +1,4 @@
-"""The robust certificate (docs/model.md Section 9, docs/robustness.md): the smallest clamp
+"""The robust certificate (docs/model.md 8.7, docs/robustness.md): the smallest clamp
 forces that hold the deciding criterion at every sampled position for every input of the
 uncertainty set, set at ``F`` and delivered at ``F (1 - accuracy)``.
 
@@ -84,6 +84,11 @@ class ScenarioOracle(_Members):
     def simulations(self) -> int:
         return sum(m.check.simulations for m in self.members)
 
+    def seed_active(self, positions) -> None:
+        """Every scenario's search starts with ``positions`` active (continuation)."""
+        for m in self.members:
+            m.check.seed_active(positions)
+
     def check(self, clamp_forces_n, full: bool = False):
         f = self.applied(clamp_forces_n)
         for i, m in enumerate(self.members):
@@ -131,8 +136,14 @@ class ScenarioEvaluator(_Members):
         return sum(m.check.evaluations for m in self.members)
 
     def _worst(self, f, ms):
-        key = self.members[0].check.rank_key
-        return replace(max(ms, key=key), clamp_forces_n=np.asarray(f, float))
+        """The failing scenario that ranks worst, else the one closest to failing (largest
+        deciding utilisation, then chatter spectral radius)."""
+        failing = [m for m in ms if not m.stable]
+        if failing:
+            worst = max(failing, key=self.members[0].check.rank_key)
+        else:
+            worst = max(ms, key=lambda m: (m.utilization, np.nan_to_num(m.chatter_spectral_radius, nan=0.0)))
+        return replace(worst, clamp_forces_n=np.asarray(f, float))
 
     def __call__(self, clamp_forces_n, all_checks: bool = True):
         a = self.applied(clamp_forces_n)
@@ -177,16 +188,68 @@ def candidate_scenarios(uset: UncertaintySet) -> list[Scenario]:
     return [uset.worst_corner(uset.factors_at(u)) for u in units]
 
 
-def fast_score(case: Case, k: int, scenario: Scenario, clamp_forces_n, criterion: str) -> float:
-    """How close the scenario is to failing at the answer under the fast checks: the largest
-    of the deciding utilisation and the chatter spectral radius (1: on the limit; inf: no
-    static equilibrium)."""
-    try:
-        m = evaluator_member(case, k, criterion, scenario).check(clamp_forces_n, all_checks=True)
-    except StaticInfeasibleError:
-        return float("inf")
-    rho = m.chatter_spectral_radius if np.isfinite(m.chatter_spectral_radius) else 0.0
-    return float(max(m.utilization, rho)) if m.statically_feasible else float("inf")
+#: spectral radii the screen computes a scenario (the positions with the largest radius at the
+#: first scenario screened, eigenvalues)
+SCREEN_POSITIONS = 3
+
+
+class Screen:
+    """The fast score of scenarios at one answer: how close each is to failing, the largest of
+    the deciding utilisation (the fast checks) and the chatter spectral radius (1: on the
+    limit; inf: no static equilibrium).
+
+    The pass setup and the linear checks do not depend on the spindle modes, so they are
+    computed once per value of the other inputs; the spectral radius is computed with
+    eigenvalues at the :data:`SCREEN_POSITIONS` positions of largest radius at the first
+    scenario (every cutting position there). The deciding check of the worst scenarios looks
+    at every position."""
+
+    SPINDLE = tuple(i for i, n in enumerate(SEARCHED) if n.startswith("spindle"))
+
+    def __init__(self, case: Case, k: int, applied_n, criterion: str):
+        self.case, self.k, self.f, self.criterion = case, k, np.asarray(applied_n, float), criterion
+        self._linear: dict[Scenario, tuple] = {}
+        self.positions: np.ndarray | None = None
+
+    def _structure_key(self, sc: Scenario) -> Scenario:
+        f = list(sc.factors)
+        for i in self.SPINDLE:
+            f[i] = 1.0
+        return replace(sc, factors=tuple(f))
+
+    def _linear_part(self, sc: Scenario):
+        from clampopt.checks.chatter.advice import dynamics_at
+
+        key = self._structure_key(sc)
+        if key not in self._linear:
+            c = scenario_case(self.case, key)
+            ev = PassEvaluator(c, self.k, self.criterion)
+            try:
+                m = ev(self.f, all_checks=False)
+                dyn = dynamics_at(c, ev.setup, self.f) if self.case.analysis.chatter_decides else None
+            except StaticInfeasibleError:
+                m, dyn = None, None
+            self._linear[key] = (ev.setup, m, dyn)
+        return self._linear[key]
+
+    def __call__(self, sc: Scenario) -> float:
+        from clampopt.checks.chatter.deciding import PassChatter
+
+        setup, m, dyn = self._linear_part(sc)
+        if m is None or not m.statically_feasible:
+            return float("inf")
+        score = float(m.utilization)
+        if dyn is None:
+            return score
+        chatter = PassChatter(scenario_case(self.case, sc), setup)
+        if self.positions is None:
+            v = chatter.check(dyn, exact=True)
+            top = np.argsort(-np.asarray(v.spectral_radius))[:SCREEN_POSITIONS]
+            self.positions = np.asarray(v.positions)[top]
+            rho = v.max_spectral_radius
+        else:
+            rho = chatter.check(dyn, positions=self.positions, exact=True).max_spectral_radius
+        return max(score, float(rho)) if np.isfinite(rho) else score
 
 
 @dataclass
@@ -208,7 +271,8 @@ def worst_scenarios(case: Case, k: int, clamp_forces_n, holds, screen_criterion:
     uset = case.uncertainty
     applied = uset.applied_forces_n(clamp_forces_n)
     tried = [s for s in candidate_scenarios(uset) if s not in known]
-    scores = np.array([fast_score(case, k, s, applied, screen_criterion) for s in tried])
+    screen = Screen(case, k, applied, screen_criterion)
+    scores = np.array([screen(s) for s in tried])
     order = np.argsort(-scores, kind="stable")
     checked, failing = [], None
     for i in order[:CHECKED_PER_ROUND]:

@@ -1,0 +1,189 @@
+"""How far an answer is from failing (docs/robustness.md, docs/model.md 8.7), under the
+deciding criterion on the nominal inputs:
+
+* the **cutting-force factor**: the largest ``s`` with the check holding when every cutting
+  coefficient is ``s k_c`` (the cutting force grows by ``s``), bracketed to
+  :data:`REL_TOL` (at most :data:`MAX_FACTOR`);
+* the **clamp-drop factor**: the smallest ``s`` with the check holding at ``s F`` (so the
+  clamps may lose ``1 - s`` of their force), to the same tolerance;
+* the chatter margin (the spectral radius and ``a_p / a_lim``, computed with the answer);
+* the **sensitivity** of the answer to each input: ``(d ||F*|| / ||F*||) / (d theta / theta)``
+  from a :data:`STEP` (10 %) rise of the input, as the change of the holding scale along the
+  answer's ray. For a smooth active constraint ``g(F, theta) = 0`` at the minimum-norm
+  answer, ``d||F*||/d theta = -g_theta / (d . grad_F g)`` (the envelope theorem: the
+  direction's own change is of second order), which is the ray's ``ds/d theta``; at a kink
+  between two branches it bounds the rise.
+
+The holding scale is assumed monotone along the ray between the bracket's ends (the search
+itself does not assume it: docs/model.md 8.4); each figure is the bracket's holding end.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from clampopt.model.case import Case
+from clampopt.model.response import pass_setup
+from clampopt.model.statics import StaticInfeasibleError
+from clampopt.model.uncertainty import SEARCHED, Scenario, perturbed
+
+#: relative width of every bracket
+REL_TOL = 0.005
+#: the cutting force is grown up to this factor at most
+MAX_FACTOR = 8.0
+#: relative rise of an input for its sensitivity
+STEP = 0.10
+#: the inputs a sensitivity is given for (configuration names)
+SENSITIVITY_INPUTS = ("friction_coefficient", "cutting_coefficients", *SEARCHED)
+
+
+@dataclass
+class AnswerMargins:
+    """The margins of one answer (``/optimize/margins``)."""
+
+    criterion: str
+    cutting_force_factor: float  # the check holds up to this growth of the cutting force
+    cutting_force_capped: bool  # it holds at MAX_FACTOR (the factor is at least that)
+    clamp_drop_factor: float  # it holds down to this fraction of the clamp forces
+    sensitivity: dict[str, float] = field(default_factory=dict)  # % of ||F*|| per % of the input
+    checks: int = 0
+    wall_time_s: float = 0.0
+
+    def most_sensitive(self) -> tuple[str, float] | None:
+        if not self.sensitivity:
+            return None
+        name = max(self.sensitivity, key=lambda n: abs(self.sensitivity[n]))
+        return name, self.sensitivity[name]
+
+    def lines(self) -> list[str]:
+        cut = (f">= {self.cutting_force_factor:.2f}" if self.cutting_force_capped
+               else f"{self.cutting_force_factor:.3f}")
+        out = [f"margins ({self.criterion}, nominal inputs): cutting force may grow x{cut}, clamp forces may "
+               f"drop to x{self.clamp_drop_factor:.3f} ({100 * (1 - self.clamp_drop_factor):.1f} %)"]
+        if self.sensitivity:
+            ranked = sorted(self.sensitivity.items(), key=lambda kv: -abs(kv[1]))
+            out.append("sensitivity of ||F|| (% per % of the input): "
+                       + ", ".join(f"{n} {v:+.2f}" for n, v in ranked))
+        return out
+
+
+class _Holds:
+    """``(scenario, F) -> holds?`` under the deciding criterion, one setup a scenario."""
+
+    def __init__(self, case: Case, k: int, criterion: str, certified: bool):
+        self.case, self.k, self.criterion, self.certified = case, k, criterion, certified
+        self._checks: dict[Scenario, object] = {}
+        self.calls = 0
+
+    def _check(self, sc: Scenario):
+        if sc not in self._checks:
+            c = replace(perturbed(self.case, sc), uncertainty=None)
+            if self.certified:
+                from clampopt.study.oracle import NonlinearOracle
+
+                self._checks[sc] = NonlinearOracle(c, pass_setup(c, self.k))
+            else:
+                from clampopt.checks.stability import PassEvaluator
+
+                ev = PassEvaluator(c, self.k, self.criterion)
+                ev.chatter_in_search = True  # chatter at its active positions; ``full``: everywhere
+                self._checks[sc] = ev
+        return self._checks[sc]
+
+    def __call__(self, sc: Scenario, clamp_forces_n, full: bool = False) -> bool:
+        """The check (a fast criterion: chatter at the positions that have failed it so far;
+        ``full``: at every position that cuts, as the answer's own evaluation)."""
+        self.calls += 1
+        chk = self._check(sc)
+        f = np.asarray(clamp_forces_n, float)
+        if self.certified:
+            return bool(chk.check(f, full=True)[0])
+        try:
+            return bool(chk(f, all_checks=full).stable)
+        except StaticInfeasibleError:
+            return False
+
+    def confirmed(self, compute, at) -> float:
+        """``compute()`` again until the full check holds at ``at(value)`` (a failing position
+        joins the active set, so the next bracket sees it); nan after three tries."""
+        for _ in range(3):
+            v = compute()
+            if not np.isfinite(v) or self.certified:
+                return v
+            sc, f = at(v)
+            if self(sc, f, full=True):
+                return v
+        return float("nan")
+
+
+def _bracket(holds_at, lo: float, hi: float, rising: bool) -> float:
+    """The holding end of a bracket of relative width REL_TOL of the boundary of ``holds_at``
+    in [lo, hi]: ``rising`` (holds below the boundary) gives the largest holding value,
+    else the smallest. The ends are taken as they are given (their verdicts are known)."""
+    while hi / lo > 1 + REL_TOL:
+        mid = float(np.sqrt(lo * hi))
+        if holds_at(mid) == rising:
+            lo = mid
+        else:
+            hi = mid
+    return lo if rising else hi
+
+
+def _holding_scale(holds, sc: Scenario, f: np.ndarray, s_hold: float | None = None) -> float:
+    """The smallest scale ``s`` with ``holds(sc, s F)`` (bracket around 1, widened as needed)."""
+    lo, hi = 0.8, 1.25
+    while holds(sc, lo * f) and lo > 0.05:
+        lo *= 0.8
+    while not holds(sc, hi * f):
+        hi *= 1.25
+        if hi > 20:
+            return float("inf")
+    return _bracket(lambda s: holds(sc, s * f), lo, hi, rising=False)
+
+
+def sensitivity_scenario(case: Case, name: str) -> Scenario | None:
+    """The nominal scenario with input ``name`` raised by :data:`STEP` (None: the input does
+    not apply, e.g. the friction of a fixture without contacts that slip)."""
+    if name == "friction_coefficient":
+        mu = case.fixture.laws.friction_coefficient
+        if not np.allclose(mu, mu[0]):
+            return None  # contacts with different coefficients: no single value to raise
+        return Scenario(friction_coefficient=float(mu[0]) * (1 + STEP))
+    if name == "cutting_coefficients":
+        return Scenario(cutting_factor=1 + STEP)
+    i = SEARCHED.index(name)
+    if name.startswith("spindle") and not case.spindle:
+        return None
+    f = np.ones(len(SEARCHED))
+    f[i] = 1 + STEP
+    return Scenario(factors=tuple(f))
+
+
+def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified: bool,
+                   sensitivity: bool = True) -> AnswerMargins:
+    """The margins of ``clamp_forces_n`` for pass ``k`` (module docstring)."""
+    t0 = time.perf_counter()
+    holds = _Holds(case, k, criterion, certified)
+    f = np.asarray(clamp_forces_n, float)
+    nominal = Scenario()
+    if not holds(nominal, f, full=True):
+        return AnswerMargins(criterion, float("nan"), False, float("nan"), {}, holds.calls,
+                             time.perf_counter() - t0)
+    cut = lambda s: holds(Scenario(cutting_factor=s), f)  # noqa: E731
+    capped = holds(Scenario(cutting_factor=MAX_FACTOR), f, full=True)
+    factor = MAX_FACTOR if capped else holds.confirmed(
+        lambda: _bracket(cut, 1.0, MAX_FACTOR, rising=True), lambda v: (Scenario(cutting_factor=v), f))
+    s0 = holds.confirmed(lambda: _holding_scale(holds, nominal, f), lambda v: (nominal, v * f))
+    sens: dict[str, float] = {}
+    if sensitivity and np.isfinite(s0):
+        for name in SENSITIVITY_INPUTS:
+            sc = sensitivity_scenario(case, name)
+            if sc is None:
+                continue
+            s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f), lambda v: (sc, v * s0 * f))  # noqa: B023
+            sens[name] = float((s1 - 1.0) / STEP) if np.isfinite(s1) else float("inf")
+    return AnswerMargins(criterion, float(factor), bool(capped), float(s0), sens, holds.calls,
+                         time.perf_counter() - t0)

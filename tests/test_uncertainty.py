@@ -1,0 +1,114 @@
+"""Uncertain inputs (issue 23, docs/robustness.md): the set's bad input, the robust answer
+against random draws from the set it was not computed on, and the margins against the
+homogeneity of a linear fixture."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from clampopt.cli import main
+from clampopt.io.config import parse_config
+from clampopt.model.uncertainty import perturbed
+from clampopt.runs.optimize import optimize_options, run_optimize
+from clampopt.study.margins import answer_margins
+from clampopt.checks.stability import PassEvaluator
+
+from .conftest import POCKET, ROOT, variant
+
+SHOP_FLOOR = ROOT / "configs" / "uncertainty" / "shop-floor.yaml"
+
+
+def _with(pocket_dict, **unc):
+    return variant(pocket_dict, lambda d: d.update(uncertainty=unc))
+
+
+@pytest.mark.parametrize("unc, field, text", [
+    ({"friction_coefficient": [0.4, 0.3]}, "uncertainty.friction_coefficient", "lower 0.4 > upper 0.3"),
+    ({"friction_coefficient": [0.0, 0.3]}, "uncertainty.friction_coefficient", "cannot exist"),
+    ({"friction_coefficient": [20, 40]}, "uncertainty.friction_coefficient", "a percentage?"),
+    ({"cutting_coefficients": -0.1}, "uncertainty.cutting_coefficients", "greater than or equal to 0"),
+    ({"spindle_frequency": 3}, "uncertainty.spindle_frequency", "less than 1"),
+    ({"clamp_force_accuracy": 5}, "uncertainty.clamp_force_accuracy", "a percentage?"),
+    ({"clamp_force_accuracy": [0.05, 0.02, 0.01]}, "uncertainty.clamp_force_accuracy", "one per clamp (2 clamps"),
+    ({"friction": 0.2}, "uncertainty.friction", ""),
+])
+def test_bad_uncertainty_exits_2_naming_the_field(tmp_path, capsys, pocket_dict, unc, field, text):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump(_with(pocket_dict, **unc)))
+    code = main(["optimize", str(cfg), "--no-plots", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and field in err and text in err and "Traceback" not in err, err
+
+
+def test_uncertainty_file_names_itself_in_its_errors(tmp_path, capsys):
+    bad = tmp_path / "u.yaml"
+    bad.write_text("uncertainty:\n  friction_coefficient: [0.3, 0.2]\n")
+    code = main(["optimize", str(POCKET), "--uncertainty", str(bad), "--no-plots", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "u.yaml" in err and "friction_coefficient" in err
+
+
+def test_no_section_is_the_deterministic_case(pocket, pocket_dict):
+    """An omitted section, or one where every input is exact, is today's problem."""
+    assert pocket.uncertainty is None
+    exact = parse_config(yaml.safe_dump(_with(pocket_dict, cutting_coefficients=0.0)), "x.yaml")
+    assert exact.uncertainty is None
+
+
+@pytest.mark.slow
+def test_robust_answer_holds_at_random_draws_the_deterministic_one_fails(pocket_dict):
+    """Fast criterion, first pass, the shop-floor set: the robust answer holds at 60 draws
+    from the whole set (monotone inputs included, seed 7; not the search's scenarios), at the
+    force the actuators deliver, F (1 - accuracy); the deterministic answer fails at some."""
+    d = _with(pocket_dict, **yaml.safe_load(SHOP_FLOOR.read_text())["uncertainty"])
+    case = parse_config(yaml.safe_dump(d), "robust.yaml")
+    o = optimize_options(case, criterion="liftoff-restraint", method="rays")
+    robust = run_optimize(case, 1, o)
+    det = run_optimize(parse_config(yaml.safe_dump(pocket_dict), "det.yaml"), 1, o)
+    assert robust.result.stable and robust.robust.verified
+    assert robust.result.norm_n > det.result.norm_n
+    uset, rng = case.uncertainty, np.random.default_rng(7)
+    fails_robust = fails_det = 0
+    for _ in range(60):
+        ev = PassEvaluator(perturbed(case, uset.draw(rng)), 1, "liftoff-restraint")
+        fails_robust += not ev(uset.applied_forces_n(robust.result.clamp_forces_n), all_checks=True).stable
+        fails_det += not ev(uset.applied_forces_n(det.result.clamp_forces_n), all_checks=True).stable
+    assert fails_robust == 0
+    assert fails_det > 0
+
+
+@pytest.mark.slow
+def test_margins_of_a_linear_fixture_follow_its_homogeneity(tmp_path):
+    """Flat pads are linear (P = 2 a E* delta, constant k_t) and without gravity nothing but
+    the clamps and the cutting force loads the part, so every linear check is homogeneous of
+    degree one in (F, cutting force): growing the cutting force by c is the same as dropping
+    the clamps to 1/c, and the answer scales exactly with the cutting coefficients
+    (sensitivity 1). Chatter is independent of F here (linear contacts) and far from its
+    limit (a_p / a_lim 0.41)."""
+    d = yaml.safe_load((ROOT / "configs" / "pocket-pads.yaml").read_text())
+    d["gravity"] = False
+    d["fixture"].pop("min_locator_force_n", None)
+    case = parse_config(yaml.safe_dump(d), "pads-no-gravity.yaml")
+    forces = np.array([3000.0, 3000.0, 4000.0, 2500.0])
+    m = answer_margins(case, 1, forces, "liftoff-restraint", certified=False)
+    assert not m.cutting_force_capped
+    assert m.cutting_force_factor * m.clamp_drop_factor == pytest.approx(1.0, abs=0.011)
+    assert m.sensitivity["cutting_coefficients"] == pytest.approx(1.0, abs=0.06)
+    assert m.sensitivity["spindle_frequency"] == pytest.approx(0.0, abs=0.06)  # chatter does not decide
+
+
+@pytest.mark.slow
+def test_optimize_with_an_uncertainty_file_records_the_set(tmp_path, capsys):
+    out = tmp_path / "r.h5"
+    code = main(["optimize", str(POCKET), "--criterion", "liftoff-restraint", "--method", "rays",
+                 "--uncertainty", str(SHOP_FLOOR), "-o", str(out), "--no-plots", "--quiet"])
+    text = capsys.readouterr().out
+    assert code == 0 and "the answer holds over the set" in text and "sensitivity of ||F||" in text
+    with h5py.File(out) as f:
+        assert f["optimize/robust/verified"][()]
+        assert f["optimize/robust/scenarios"].shape[1] == len(f["optimize/robust/scenario_columns"][()])
+        assert f["optimize/margins/cutting_force_factor"][()] > 1.0
+        assert "--uncertainty shop-floor.yaml" in f.attrs["config_text"] if "config_text" in f.attrs else True
