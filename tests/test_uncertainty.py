@@ -29,8 +29,8 @@ def _with(pocket_dict, **unc):
     ({"friction_coefficient": [0.4, 0.3]}, "uncertainty.friction_coefficient", "lower 0.4 > upper 0.3"),
     ({"friction_coefficient": [0.0, 0.3]}, "uncertainty.friction_coefficient", "cannot exist"),
     ({"friction_coefficient": [20, 40]}, "uncertainty.friction_coefficient", "a percentage?"),
-    ({"cutting_coefficients": -0.1}, "uncertainty.cutting_coefficients", "greater than or equal to 0"),
-    ({"spindle_frequency": 3}, "uncertainty.spindle_frequency", "less than 1"),
+    ({"cutting_coefficients": -0.1}, "uncertainty.cutting_coefficients", "a scatter is not negative"),
+    ({"spindle_frequency": 15}, "uncertainty.spindle_frequency", "a percentage? write 0.15"),
     ({"clamp_force_accuracy": 5}, "uncertainty.clamp_force_accuracy", "a percentage?"),
     ({"clamp_force_accuracy": [0.05, 0.02, 0.01]}, "uncertainty.clamp_force_accuracy", "one per clamp (2 clamps"),
     ({"friction": 0.2}, "uncertainty.friction", ""),
@@ -102,13 +102,32 @@ def test_margins_of_a_linear_fixture_follow_its_homogeneity(tmp_path):
 
 @pytest.mark.slow
 def test_optimize_with_an_uncertainty_file_records_the_set(tmp_path, capsys):
-    out = tmp_path / "r.h5"
+    """``--uncertainty``: the answer over the set, its margins in the terminal, the HDF5 file
+    (the set's text in the configuration text, so in the digest) and the report; a continued
+    pass reads its predecessor's scenario set back from the file."""
+    from clampopt.io.robust_results import read_scenarios
+
     code = main(["optimize", str(POCKET), "--criterion", "liftoff-restraint", "--method", "rays",
-                 "--uncertainty", str(SHOP_FLOOR), "-o", str(out), "--no-plots", "--quiet"])
+                 "--uncertainty", str(SHOP_FLOOR), "--no-plots", "--quiet"])
     text = capsys.readouterr().out
     assert code == 0 and "the answer holds over the set" in text and "sensitivity of ||F||" in text
+    out = tmp_path / "results" / "pocket" / "pass-001" / "optimize.h5"
     with h5py.File(out) as f:
         assert f["optimize/robust/verified"][()]
-        assert f["optimize/robust/scenarios"].shape[1] == len(f["optimize/robust/scenario_columns"][()])
-        assert f["optimize/margins/cutting_force_factor"][()] > 1.0
-        assert "--uncertainty shop-floor.yaml" in f.attrs["config_text"] if "config_text" in f.attrs else True
+        rows = f["optimize/robust/scenarios"][()]
+        assert rows.shape[1] == len(f["optimize/robust/scenario_columns"][()])
+        assert f["optimize/margins/cutting_force_factor"][()] > 1.0 > f["optimize/margins/clamp_drop_factor"][()]
+        assert "# --uncertainty shop-floor.yaml:" in f.attrs["config_yaml"]
+    assert len(read_scenarios(out)) == len(rows)
+    assert main(["report", str(tmp_path / "results" / "pocket")]) == 0
+    page = (tmp_path / "results" / "pocket" / "report.html").read_text()
+    assert "Margins and uncertain inputs" in page and 'data-key="pass-1-over-set">holds' in page
+
+
+def test_deterministic_answer_fails_over_the_set_in_stability(tmp_path, capsys, pocket_dict):
+    """``stability`` with an uncertainty set decides over it: the deterministic fast optimum
+    (on its limit at the nominal inputs) fails at a scenario of the shop-floor set, exit 3."""
+    code = main(["stability", str(POCKET), "--criterion", "liftoff-restraint", "--clamp-forces", "2100,10000",
+                 "--uncertainty", str(SHOP_FLOOR), "--no-plots", "-o", str(tmp_path / "s.h5")])
+    out = capsys.readouterr().out
+    assert code == 3 and "limiting: uncertainty set at the scenario mu 0.28" in out

@@ -8,8 +8,8 @@ from typing import Optional
 import numpy as np
 import typer
 
-from clampopt.cli._common import (EXIT_UNSTABLE, ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, PassOpt, library_errors,
-                                  load, named_forces, parse_clamp_forces, registry_help, table, writing)
+from clampopt.cli._common import (EXIT_UNSTABLE, ConfigArg, ForcesOpt, NoPlotsOpt, OutOpt, PassOpt, UncertaintyOpt,
+                                  library_errors, load, named_forces, parse_clamp_forces, registry_help, table, writing)
 from clampopt.cli.simulate import print_nonlinear
 from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.registry import CRITERIA
@@ -23,9 +23,11 @@ def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Opti
               criterion: Optional[str] = typer.Option(None, "--criterion", help=CRITERION_HELP),
               quasi_static: bool = typer.Option(False, "--quasi-static",
                                                 help="static response to the instantaneous force (no inertia)"),
+              uncertainty: Optional[Path] = UncertaintyOpt,
               output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
-    """Lift-off, slip and restraint checks at every contact over a pass (exit 0 stable, 3 unstable)."""
-    case = load(config)
+    """Lift-off, slip and restraint checks at every contact over a pass (exit 0 stable, 3 unstable);
+    with an uncertainty set, over the set."""
+    case = load(config, uncertainty=uncertainty)
     with library_errors():
         run = run_stability(case, pass_, parse_clamp_forces(clamp_forces, case), criterion, quasi_static)
     path = Path(output or run.default_path())

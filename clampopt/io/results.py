@@ -469,7 +469,8 @@ def write_schedule_csv(path, run) -> Path:
     names = list(fx.clamp_names)
     pressure = fx.has_piston_area
     head = (["pass", "level"] + [f"{n}_answer_n" for n in names] + [f"{n}_step_n" for n in names]
-            + [f"{n}_constant_n" for n in names] + ["step", "step_verified", "chatter_rho", "chatter_depth_ratio"])
+            + [f"{n}_constant_n" for n in names] + ["step", "step_verified", "chatter_rho", "chatter_depth_ratio",
+                                                    "cutting_force_factor", "clamp_drop_factor", "over_uncertainty_set"])
     if pressure:
         head += [f"{n}_step_bar" for n in names] + [f"{n}_constant_bar" for n in names]
     step_f = run.step_forces_n()
@@ -484,7 +485,8 @@ def write_schedule_csv(path, run) -> Path:
         vals = ([str(r["pass_index"]), str(r["level"])] + [f"{v:.0f}" for v in r["clamp_forces_n"]]
                 + [f"{v:.0f}" for v in step_f[i]] + [f"{v:.0f}" for v in const]
                 + [str(step_no[i]), str(bool(step_ok[i])), f"{r.get('chatter_spectral_radius', np.nan):.4f}",
-                   f"{r.get('chatter_depth_ratio', np.nan):.3f}"])
+                   f"{r.get('chatter_depth_ratio', np.nan):.3f}", f"{r.get('cutting_force_factor', np.nan):.3f}",
+                   f"{r.get('clamp_drop_factor', np.nan):.3f}", "" if r.get("robust") is None else str(r["robust"])])
         if pressure:
             vals += ([f"{v:.1f}" for v in fx.supply_pressure_bar(step_f[i])]
                      + [f"{v:.1f}" for v in fx.supply_pressure_bar(const)])
@@ -514,6 +516,9 @@ def read_pass_summary(path) -> dict:
             "chatter_depth_ratio": float(o["chatter_limit/depth_ratio"][()]) if "chatter_limit/depth_ratio" in o
             else float("nan"),
             **{key: o[key][()] for key in ("clamp_lower_bound_n", "clamp_upper_bound_n") if key in o},
+            **{key: float(o[f"margins/{key}"][()]) if f"margins/{key}" in o else float("nan")
+               for key in ("cutting_force_factor", "clamp_drop_factor")},
+            "robust": bool(o["robust/verified"][()]) if "robust/verified" in o else None,
         }
 
 

@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
+import math
+
+import h5py
+
 from clampopt.io.results import put
-from clampopt.model.uncertainty import SEARCHED
+from clampopt.model.uncertainty import SEARCHED, Scenario
 
 
 def write_robust(g, record) -> None:
@@ -44,3 +48,17 @@ def write_margins(g, m) -> None:
             "% change of |F| per % change of the input (a 10 % rise)")
     put(h, "checks", m.checks, "", "deciding checks run")
     put(h, "wall_time_s", m.wall_time_s, "s")
+
+
+def read_scenarios(path) -> tuple[Scenario, ...]:
+    """The scenario set of a pass result (``()``: none), as :func:`write_robust` wrote it; a
+    continued pass starts from it whoever computed its predecessor."""
+    with h5py.File(path, "r") as f:
+        if "optimize/robust/scenarios" not in f:
+            return ()
+        rows = f["optimize/robust/scenarios"][()]
+    out = []
+    for r in rows:
+        mu = None if math.isnan(r[0]) else float(r[0])
+        out.append(Scenario(mu, float(r[1]), tuple(float(x) for x in r[2:])))
+    return tuple(out)

@@ -370,30 +370,38 @@ class AnalysisSpec(Strict):
     flexible: FlexibleSpec = Field(default=FlexibleSpec(), description="finite-element workpiece settings")
 
 
+def _fraction(value: float) -> float:
+    if not 0 <= value < 1:
+        hint = " (a percentage? write 0.15 for 15 %)" if value >= 1 else ": a scatter is not negative"
+        raise ValueError(f"{value:g} is not a relative scatter in [0, 1){hint}")
+    return value
+
+
+Scatter = Annotated[float, AfterValidator(_fraction)]
+
+
+def _scatter(what: str):
+    return Field(default=0.0, description=f"relative scatter (+-, a fraction) of {what}")
+
+
 class UncertaintySpec(Strict):
     """Inputs as they are known on a shop floor (docs/robustness.md gives typical ranges and
     their sources). Every field is optional; an omitted one is exact. Relative scatters are
     fractions (0.15 = +-15 %)."""
 
     friction_coefficient: Optional[tuple[float, float]] = Field(
-        default=None, description="[low, high] static friction coefficient at every contact (e.g. [0.15, 0.25] "
-                                  "for steel on aluminium, dry)")
-    cutting_coefficients: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every "
-                                        "cutting-force coefficient (+-; 0.15-0.25 from a survey)")
-    spindle_frequency: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every spindle-tool "
-                                     "mode's natural frequency")
-    spindle_stiffness: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every spindle-tool "
-                                     "mode's stiffness")
-    spindle_damping_ratio: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every "
-                                         "spindle-tool mode's damping ratio")
-    contact_stiffness: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of every contact's "
-                                     "stiffness (the fixture modes' stiffness)")
-    fixture_damping_ratio: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of the fixture "
-                                         "modes' damping (Rayleigh alpha and beta together)")
+        default=None, description="[low, high] static friction coefficient at every contact (e.g. [0.28, 0.42]: "
+                                  "the paper's 0.35 +- 20 %, steel on aluminium, dry)")
+    cutting_coefficients: Scatter = _scatter("every cutting-force coefficient (0.15-0.25 from a survey)")
+    spindle_frequency: Scatter = _scatter("every spindle-tool mode's natural frequency")
+    spindle_stiffness: Scatter = _scatter("every spindle-tool mode's stiffness")
+    spindle_damping_ratio: Scatter = _scatter("every spindle-tool mode's damping ratio")
+    contact_stiffness: Scatter = _scatter("every contact's stiffness (the fixture modes' stiffness)")
+    fixture_damping_ratio: Scatter = _scatter("the fixture modes' damping (Rayleigh alpha and beta together)")
     clamp_force_accuracy: Union[float, list[float]] = Field(
         default=0.0, description="relative accuracy of the actuators' force (one for all clamps, or one per clamp): "
                                  "the certificate holds at F (1 - accuracy)")
-    density: float = Field(default=0.0, ge=0, lt=1, description="relative scatter of the workpiece density (mass)")
+    density: Scatter = _scatter("the workpiece density (its mass)")
     samples: int = Field(default=24, ge=0, le=4096, description="quasi-random scenarios the worst-case search "
                                                                 "tries besides the corners")
 

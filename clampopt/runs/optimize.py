@@ -383,13 +383,15 @@ class PassAnswer:
 
     clamp_forces_n: np.ndarray
     active_positions: np.ndarray | None = None
+    scenarios: tuple = ()  # with an uncertainty set: the scenarios the answer was certified on
 
     @classmethod
     def of(cls, run: "OptimizeRun") -> "PassAnswer | None":
         if not run.result.stable:
             return None
         active = None if run.certified is None else np.asarray(run.certified.active_positions, int)
-        return cls(np.asarray(run.result.clamp_forces_n, float), active)
+        scenarios = () if run.robust is None else tuple(run.robust.scenarios)
+        return cls(np.asarray(run.result.clamp_forces_n, float), active, scenarios)
 
 
 NOT_STORED = object()
@@ -407,7 +409,8 @@ def stored_answers(case: Case, options: OptimizeOptions, results_dir: str | Path
         row = results.read_pass_summary(path)
         if not row["stable"]:
             return None
-        return PassAnswer(np.asarray(row["clamp_forces_n"], float), results.read_active_positions(path))
+        return PassAnswer(np.asarray(row["clamp_forces_n"], float), results.read_active_positions(path),
+                          robust_results.read_scenarios(path))
     return stored
 
 

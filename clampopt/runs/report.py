@@ -27,6 +27,7 @@ from clampopt.io import plots
 from clampopt.io.atomic import atomic_path
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import OptionError, limiting_text
+from clampopt.runs.report_margins import margins_section
 
 PASS_FILES = ("optimize", "static", "stability", "modal", "simulate")
 
@@ -229,6 +230,10 @@ def run_report(study_dir: str | Path, passes: list[int] | None = None, figure_pa
         opt = [pf for pf in found if "optimize" in pf.paths]
         if opt:
             body.verdicts(opt)
+            text, data, warn = margins_section(opt, _table)
+            body.parts.append(text)
+            body.keys.update(data)
+            body.warn.extend(warn)
             chosen = opt if len(opt) <= figure_passes else [opt[0], opt[-1]]
             for pf in chosen:
                 body.pass_figures(pf)

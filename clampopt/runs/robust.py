@@ -40,7 +40,7 @@ def failing_scenario(case, k: int, clamp_forces_n, criterion: str, certified: bo
     corner = uset.worst_corner()
     if not check(corner, uset.applied_forces_n(f)):
         return corner
-    return worst_scenarios(case, k, f, check, screen, known=[corner]).failing
+    return worst_scenarios(case, k, f, check, screen, known=[corner], certified=certified, first_only=True).failing
 
 
 def infeasible_inputs(case, k: int, criterion: str, certified: bool, upper_n) -> list[str]:
@@ -72,7 +72,8 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
     certified = bool(getattr(crit, "certified", False))
     screen = crit.screen if certified else o.criterion
     holds = deciding_check(case, k, o.criterion, certified)
-    scenarios = [uset.worst_corner()]
+    scenarios = [uset.worst_corner()]  # a continued pass starts with its predecessor's set
+    scenarios += [sc for sc in getattr(start, "scenarios", ()) if sc not in scenarios]
     tried = checked = 0
     verified, wc, message = False, None, ""
     first = None
@@ -89,7 +90,7 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
                        + (f": infeasible because of {', '.join(names)}" if names else
                           ": no single input alone; their combination"))
             break
-        wc = worst_scenarios(case, k, run.result.clamp_forces_n, holds, screen, known=scenarios)
+        wc = worst_scenarios(case, k, run.result.clamp_forces_n, holds, screen, known=scenarios, certified=certified)
         tried, checked = tried + len(wc.tried), checked + len(wc.checked)
         if progress:
             progress(f"robust round {rnd}: {len(scenarios)} scenarios, worst case tried {len(wc.tried)}, "
@@ -97,7 +98,7 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
         if wc.failing is None:
             verified = True
             break
-        scenarios.append(wc.failing)
+        scenarios.extend(wc.failures)
     else:
         message = (f"the worst-case search still found a failing scenario after {MAX_ROUNDS} rounds: "
                    "not certified over the uncertainty set")

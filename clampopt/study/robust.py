@@ -188,28 +188,38 @@ def candidate_scenarios(uset: UncertaintySet) -> list[Scenario]:
     return [uset.worst_corner(uset.factors_at(u)) for u in units]
 
 
-#: spectral radii the screen computes a scenario (the positions with the largest radius at the
-#: first scenario screened, eigenvalues)
+#: positions the screen looks at a scenario (those of largest radius, and under the certified
+#: criterion of smallest nonlinear separation margin, at the first scenario screened)
 SCREEN_POSITIONS = 3
+#: revolutions of the screen's nonlinear simulations (a ranking: the entry transient of 5 and
+#: 3 measured; the deciding check simulates analysis.revolutions)
+SCREEN_REVOLUTIONS = 8
 
 
 class Screen:
-    """The fast score of scenarios at one answer: how close each is to failing, the largest of
-    the deciding utilisation (the fast checks) and the chatter spectral radius (1: on the
-    limit; inf: no static equilibrium).
+    """The score of scenarios at one answer: how close each is to failing (1: on the limit;
+    above: failing; inf: no static equilibrium), the largest of the deciding utilisation and
+    the chatter spectral radius.
 
-    The pass setup and the linear checks do not depend on the spindle modes, so they are
-    computed once per value of the other inputs; the spectral radius is computed with
-    eigenvalues at the :data:`SCREEN_POSITIONS` positions of largest radius at the first
-    scenario (every cutting position there). The deciding check of the worst scenarios looks
-    at every position."""
+    The deciding utilisation is the fast checks' under a fast criterion, and under the
+    certified one the nonlinear check's own, ``max (1 - P_min / P_static)`` over contacts (2
+    where it fails), at the positions where it is largest at the first scenario (every position
+    there): the fast checks' utilisation does not rank scenarios as the nonlinear check does
+    (a softer contact lowers the linear lift-off ratio and raises the nonlinear separation: at
+    pocket pass 1 the linear-ranked search missed 13 failing draws of 200). The pass setup
+    and the linear checks do not depend on the spindle modes, so they are computed once per
+    value of the other inputs; the spectral radius is computed with eigenvalues at the
+    positions of largest radius at the first scenario. The deciding check of the worst
+    scenarios looks at every position."""
 
     SPINDLE = tuple(i for i, n in enumerate(SEARCHED) if n.startswith("spindle"))
 
-    def __init__(self, case: Case, k: int, applied_n, criterion: str):
+    def __init__(self, case: Case, k: int, applied_n, criterion: str, certified: bool = False):
         self.case, self.k, self.f, self.criterion = case, k, np.asarray(applied_n, float), criterion
+        self.certified = certified
         self._linear: dict[Scenario, tuple] = {}
         self.positions: np.ndarray | None = None
+        self.nonlinear_positions: list[int] | None = None
 
     def _structure_key(self, sc: Scenario) -> Scenario:
         f = list(sc.factors)
@@ -232,16 +242,33 @@ class Screen:
             self._linear[key] = (ev.setup, m, dyn)
         return self._linear[key]
 
+    def _separation(self, case: Case, setup) -> float:
+        """The nonlinear check's utilisation at the screen's positions (2: it fails there)."""
+        from clampopt.checks.nonlinear import simulate_nonlinear
+
+        positions = self.nonlinear_positions or list(range(setup.n_positions))
+        use = np.zeros(len(positions))
+        for i, p in enumerate(positions):
+            r = simulate_nonlinear(case, setup, p, self.f, revolutions=min(SCREEN_REVOLUTIONS, case.analysis.revolutions),
+                                   regenerative=False)  # a ranking; chatter is ranked by its spectral radius
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.where(r.static_normal_force_n > 0, 1.0 - r.min_normal_force_n / r.static_normal_force_n, 0.0)
+            use[i] = float(np.max(u)) if r.stable else 2.0
+        if self.nonlinear_positions is None:
+            self.nonlinear_positions = [positions[i] for i in np.argsort(-use, kind="stable")[:SCREEN_POSITIONS]]
+        return float(use.max())
+
     def __call__(self, sc: Scenario) -> float:
         from clampopt.checks.chatter.deciding import PassChatter
 
         setup, m, dyn = self._linear_part(sc)
         if m is None or not m.statically_feasible:
             return float("inf")
-        score = float(m.utilization)
+        c = scenario_case(self.case, sc)
+        score = self._separation(c, setup) if self.certified else float(m.utilization)
         if dyn is None:
             return score
-        chatter = PassChatter(scenario_case(self.case, sc), setup)
+        chatter = PassChatter(c, setup)
         if self.positions is None:
             v = chatter.check(dyn, exact=True)
             top = np.argsort(-np.asarray(v.spectral_radius))[:SCREEN_POSITIONS]
@@ -259,29 +286,36 @@ class WorstCase:
     tried: list[Scenario]
     scores: np.ndarray  # fast score of each tried scenario
     checked: list[Scenario]  # those the deciding check ran at (worst first)
-    failing: Scenario | None  # the first of them that fails (None: all hold)
+    failures: list[Scenario]  # those of them that fail (empty: all hold)
     worst: Scenario = field(default_factory=Scenario)  # highest fast score
+
+    @property
+    def failing(self) -> Scenario | None:
+        """The worst failing scenario (None: every checked one holds)."""
+        return self.failures[0] if self.failures else None
 
 
 def worst_scenarios(case: Case, k: int, clamp_forces_n, holds, screen_criterion: str,
-                    known: list[Scenario] = ()) -> WorstCase:
+                    known: list[Scenario] = (), certified: bool = False, first_only: bool = False) -> WorstCase:
     """The worst-case search at ``clamp_forces_n`` (module docstring, step 3): ``holds(scenario,
     applied_forces)`` is the deciding check in that scenario; ``known`` scenarios are not tried
-    again."""
+    again. Every failing one of the checked scenarios is returned (the next round adds them
+    all); ``first_only``: stop at the first (a yes/no verification)."""
     uset = case.uncertainty
     applied = uset.applied_forces_n(clamp_forces_n)
     tried = [s for s in candidate_scenarios(uset) if s not in known]
-    screen = Screen(case, k, applied, screen_criterion)
+    screen = Screen(case, k, applied, screen_criterion, certified)
     scores = np.array([screen(s) for s in tried])
     order = np.argsort(-scores, kind="stable")
-    checked, failing = [], None
+    checked, failures = [], []
     for i in order[:CHECKED_PER_ROUND]:
         checked.append(tried[i])
         if not holds(tried[i], applied):
-            failing = tried[i]
-            break
+            failures.append(tried[i])
+            if first_only:
+                break
     worst = tried[order[0]] if len(tried) else uset.worst_corner()
-    return WorstCase(tried, scores, checked, failing, worst)
+    return WorstCase(tried, scores, checked, failures, worst)
 
 
 @dataclass
