@@ -11,12 +11,14 @@ A scenario-set (cutting-plane) method:
    one): the ordinary searches, unchanged;
 3. the worst case at that answer is searched over the non-monotone inputs
    (:func:`worst_scenarios`: the box's corners up to 6 inputs, else its axis points, plus
-   ``samples`` Halton points, ranked by the largest utilisation or chatter spectral radius of
-   the fast checks), and the deciding check is run at the worst three; a failing one joins
-   the set and the pass is solved again (at most :data:`MAX_ROUNDS` rounds).
+   ``samples`` Halton points, ranked by :class:`Screen`: the deciding utilisation, the
+   nonlinear check's own under the certified criterion, and the chatter spectral radius);
+   the deciding check runs at the worst three (every failing one joins the set) and, when
+   they hold, at every scenario the screen puts near or past the limit up to the first that
+   fails; the pass is solved again over the larger set (at most :data:`MAX_ROUNDS` rounds).
 
-Every round's answer holds in every scenario of the set, so the answers grow monotonically;
-the search stops when no tried scenario fails. The out-of-sample validation (tests and
+Each round's set contains the previous one, so the exact minima do not decrease; the search
+stops when no checked scenario fails. The out-of-sample validation (tests and
 ``benchmarks``) draws the whole set at random, monotone inputs included.
 """
 
@@ -35,8 +37,12 @@ from clampopt.model.uncertainty import SEARCHED, Scenario, UncertaintySet, pertu
 
 #: scenario-set rounds at most (each adds the worst scenario found at the previous answer)
 MAX_ROUNDS = 5
-#: scenarios the deciding check is run at, per round (the fast checks rank them)
+#: scenarios the deciding check is run at, per round (the screen ranks them) ...
 CHECKED_PER_ROUND = 3
+#: ... and every other one whose score is at least this: a screen that says "near or past the
+#: limit" is never overruled by its own ranking (ties at "fails" are common: the screen's short,
+#: kinematic simulations fail where the full check holds, and the other way round)
+NEAR_LIMIT = 0.98
 #: corners of the searched box are tried up to this many searched inputs (2^6 = 64)
 MAX_CORNER_INPUTS = 6
 
@@ -191,9 +197,6 @@ def candidate_scenarios(uset: UncertaintySet) -> list[Scenario]:
 #: positions the screen looks at a scenario (those of largest radius, and under the certified
 #: criterion of smallest nonlinear separation margin, at the first scenario screened)
 SCREEN_POSITIONS = 3
-#: revolutions of the screen's nonlinear simulations (a ranking: the entry transient of 5 and
-#: 3 measured; the deciding check simulates analysis.revolutions)
-SCREEN_REVOLUTIONS = 8
 
 
 class Screen:
@@ -249,8 +252,7 @@ class Screen:
         positions = self.nonlinear_positions or list(range(setup.n_positions))
         use = np.zeros(len(positions))
         for i, p in enumerate(positions):
-            r = simulate_nonlinear(case, setup, p, self.f, revolutions=min(SCREEN_REVOLUTIONS, case.analysis.revolutions),
-                                   regenerative=False)  # a ranking; chatter is ranked by its spectral radius
+            r = simulate_nonlinear(case, setup, p, self.f)
             with np.errstate(divide="ignore", invalid="ignore"):
                 u = np.where(r.static_normal_force_n > 0, 1.0 - r.min_normal_force_n / r.static_normal_force_n, 0.0)
             use[i] = float(np.max(u)) if r.stable else 2.0
@@ -308,11 +310,19 @@ def worst_scenarios(case: Case, k: int, clamp_forces_n, holds, screen_criterion:
     scores = np.array([screen(s) for s in tried])
     order = np.argsort(-scores, kind="stable")
     checked, failures = [], []
-    for i in order[:CHECKED_PER_ROUND]:
+    for i in order[:CHECKED_PER_ROUND]:  # the worst three: every failing one joins the set
         checked.append(tried[i])
         if not holds(tried[i], applied):
             failures.append(tried[i])
             if first_only:
+                break
+    if not failures:  # then every scenario the screen puts near the limit, to the first failing one
+        for i in order[CHECKED_PER_ROUND:]:
+            if scores[i] < NEAR_LIMIT:
+                break
+            checked.append(tried[i])
+            if not holds(tried[i], applied):
+                failures.append(tried[i])
                 break
     worst = tried[order[0]] if len(tried) else uset.worst_corner()
     return WorstCase(tried, scores, checked, failures, worst)
