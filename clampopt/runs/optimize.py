@@ -242,9 +242,10 @@ def with_margins(run: OptimizeRun, sensitivity: bool = True) -> OptimizeRun:
     from clampopt.study.margins import answer_margins
 
     crit = CRITERIA.get(run.options.criterion)
+    active = None if run.certified is None else run.certified.active_positions
     return replace(run, answer_margins=answer_margins(run.case, run.pass_index, run.result.clamp_forces_n,
                                                       run.options.criterion, bool(getattr(crit, "certified", False)),
-                                                      sensitivity))
+                                                      sensitivity, active))
 
 
 def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:

@@ -31,7 +31,7 @@ from clampopt.model.statics import StaticInfeasibleError
 from clampopt.model.uncertainty import SEARCHED, Scenario, perturbed
 
 #: relative width of every bracket
-REL_TOL = 0.005
+REL_TOL = 0.01
 #: the cutting force is grown up to this factor at most
 MAX_FACTOR = 8.0
 #: relative rise of an input for its sensitivity
@@ -61,8 +61,9 @@ class AnswerMargins:
     def lines(self) -> list[str]:
         cut = (f">= {self.cutting_force_factor:.2f}" if self.cutting_force_capped
                else f"{self.cutting_force_factor:.3f}")
-        out = [f"margins ({self.criterion}, nominal inputs): cutting force may grow x{cut}, clamp forces may "
-               f"drop to x{self.clamp_drop_factor:.3f} ({100 * (1 - self.clamp_drop_factor):.1f} %)"]
+        out = [f"margins ({self.criterion}, nominal inputs, {100 * REL_TOL:g} % brackets): cutting force may grow "
+               f"x{cut}, clamp forces may drop to x{self.clamp_drop_factor:.3f} "
+               f"({100 * (1 - self.clamp_drop_factor):.1f} %)"]
         if self.sensitivity:
             ranked = sorted(self.sensitivity.items(), key=lambda kv: -abs(kv[1]))
             out.append("sensitivity of ||F|| (% per % of the input): "
@@ -73,8 +74,9 @@ class AnswerMargins:
 class _Holds:
     """``(scenario, F) -> holds?`` under the deciding criterion, one setup a scenario."""
 
-    def __init__(self, case: Case, k: int, criterion: str, certified: bool):
+    def __init__(self, case: Case, k: int, criterion: str, certified: bool, active=None):
         self.case, self.k, self.criterion, self.certified = case, k, criterion, certified
+        self.active = None if active is None or len(active) == 0 else [int(p) for p in active]
         self._checks: dict[Scenario, object] = {}
         self.calls = 0
 
@@ -84,7 +86,10 @@ class _Holds:
             if self.certified:
                 from clampopt.study.oracle import NonlinearOracle
 
-                self._checks[sc] = NonlinearOracle(c, pass_setup(c, self.k))
+                oracle = NonlinearOracle(c, pass_setup(c, self.k))
+                if self.active is not None:
+                    oracle.seed_active(self.active)
+                self._checks[sc] = oracle
             else:
                 from clampopt.checks.stability import PassEvaluator
 
@@ -99,8 +104,8 @@ class _Holds:
         self.calls += 1
         chk = self._check(sc)
         f = np.asarray(clamp_forces_n, float)
-        if self.certified:
-            return bool(chk.check(f, full=True)[0])
+        if self.certified:  # full: every position; else the positions that decided the search
+            return bool(chk.check(f, full=full or self.active is None)[0])
         try:
             return bool(chk(f, all_checks=full).stable)
         except StaticInfeasibleError:
@@ -111,7 +116,7 @@ class _Holds:
         joins the active set, so the next bracket sees it); nan after three tries."""
         for _ in range(3):
             v = compute()
-            if not np.isfinite(v) or self.certified:
+            if not np.isfinite(v) or (self.certified and self.active is None):
                 return v
             sc, f = at(v)
             if self(sc, f, full=True):
@@ -163,27 +168,36 @@ def sensitivity_scenario(case: Case, name: str) -> Scenario | None:
 
 
 def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified: bool,
-                   sensitivity: bool = True) -> AnswerMargins:
-    """The margins of ``clamp_forces_n`` for pass ``k`` (module docstring)."""
+                   sensitivity: bool = True, active_positions=None) -> AnswerMargins:
+    """The margins of ``clamp_forces_n`` for pass ``k`` (module docstring). Under the certified
+    criterion ``active_positions`` (those that failed during the answer's search, where its
+    limit is) make the sensitivities cheap: their brackets are searched on those positions
+    only (a derivative estimate, not a certificate); the two factors are bracketed with the
+    check at every position."""
     t0 = time.perf_counter()
-    holds = _Holds(case, k, criterion, certified)
+    holds = _Holds(case, k, criterion, certified, active_positions)
     f = np.asarray(clamp_forces_n, float)
     nominal = Scenario()
     if not holds(nominal, f, full=True):
         return AnswerMargins(criterion, float("nan"), False, float("nan"), {}, holds.calls,
                              time.perf_counter() - t0)
-    cut = lambda s: holds(Scenario(cutting_factor=s), f)  # noqa: E731
+    full = certified  # the two factors at every position; the sensitivities on the active ones
+    cut = lambda s: holds(Scenario(cutting_factor=s), f, full=full)  # noqa: E731
     capped = holds(Scenario(cutting_factor=MAX_FACTOR), f, full=True)
     factor = MAX_FACTOR if capped else holds.confirmed(
         lambda: _bracket(cut, 1.0, MAX_FACTOR, rising=True), lambda v: (Scenario(cutting_factor=v), f))
-    s0 = holds.confirmed(lambda: _holding_scale(holds, nominal, f), lambda v: (nominal, v * f))
+    s0 = holds.confirmed(lambda: _holding_scale(lambda sc, g: holds(sc, g, full=full), nominal, f),
+                         lambda v: (nominal, v * f))
     sens: dict[str, float] = {}
     if sensitivity and np.isfinite(s0):
         for name in SENSITIVITY_INPUTS:
             sc = sensitivity_scenario(case, name)
             if sc is None:
                 continue
-            s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f), lambda v: (sc, v * s0 * f))  # noqa: B023
+            if certified and holds.active is not None:  # a derivative: on the positions that decided the search
+                s1 = _holding_scale(holds, sc, s0 * f)
+            else:
+                s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f), lambda v: (sc, v * s0 * f))  # noqa: B023
             sens[name] = float((s1 - 1.0) / STEP) if np.isfinite(s1) else float("inf")
     return AnswerMargins(criterion, float(factor), bool(capped), float(s0), sens, holds.calls,
                          time.perf_counter() - t0)
