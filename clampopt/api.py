@@ -40,7 +40,7 @@ from clampopt.runs._common import OptionError
 from clampopt.runs.modal import ModalRun, run_modal
 from clampopt.runs.info import InfoRun, run_info
 from clampopt.runs.optimize import (OptimizeOptions, OptimizeRun, optimize_options, parse_pass_range, reuse_reason,
-                                    run_optimize, run_optimize_passes)
+                                    run_optimize, run_optimize_passes, with_margins)
 from clampopt.runs.report import ReportRun, run_report
 from clampopt.runs.schedule import MissingPassesError, MixedInputsError, ScheduleRun, run_schedule
 from clampopt.runs.simulate import SimulateRun, plot_comparison, run_simulate
@@ -54,6 +54,6 @@ __all__ = [
     "default_path", "export_gcode",
     "load_config", "optimize_options", "parse_pass_range", "plot_comparison", "reuse_reason", "run_info",
     "run_modal", "run_optimize",
-    "run_optimize_passes", "run_report", "run_schedule", "run_simulate", "run_stability", "run_static", "run_toolpath",
+    "run_optimize_passes", "with_margins", "run_report", "run_schedule", "run_simulate", "run_stability", "run_static", "run_toolpath",
     "study_dir",
 ]
