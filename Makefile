@@ -40,7 +40,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	@echo "building the compiled kernels once (numba cache; about a minute on 2 cores)"
-	$(BIN)/clampopt optimize configs/pocket.yaml --pass first --no-plots --quiet -o $(VENV)/warmup/optimize.h5 > /dev/null
+	$(BIN)/clampopt optimize configs/pocket.yaml --pass first --no-plots --quiet --no-margins \
+	  -o $(VENV)/warmup/optimize.h5 > /dev/null
+	$(BIN)/clampopt simulate configs/pocket.yaml --pass first --time-domain --no-plots \
+	  -o $(VENV)/warmup/simulate.h5 > /dev/null 2>&1
+	$(BIN)/clampopt stability configs/pocket-gcode.yaml --pass first --no-plots \
+	  -o $(VENV)/warmup/stability.h5 > /dev/null 2>&1 || [ $$? -eq 3 ]
 	touch $(STAMP)
 
 # the whole suite (CI); test-fast leaves out the tests marked slow (pyproject.toml). Both run
