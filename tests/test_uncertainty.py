@@ -131,3 +131,28 @@ def test_deterministic_answer_fails_over_the_set_in_stability(tmp_path, capsys, 
                  "--uncertainty", str(SHOP_FLOOR), "--no-plots", "-o", str(tmp_path / "s.h5")])
     out = capsys.readouterr().out
     assert code == 3 and "limiting: uncertainty set at the scenario mu 0.28" in out
+
+
+def test_a_stiffer_contact_scenario_raises_every_fixture_frequency_by_its_square_root(pocket):
+    """Every compliance of every contact divided by c (and every element and workpiece
+    stiffness times c) leaves the static contact forces unchanged (compatibility scales
+    uniformly) and multiplies the linearised stiffness by c: the rigid-body frequencies rise by
+    sqrt(c) exactly, and a density factor r lowers them by sqrt(r) without gravity."""
+    from dataclasses import replace as dc_replace
+
+    from clampopt.model.uncertainty import SEARCHED, Scenario
+    from clampopt.runs.modal import run_modal
+
+    def frequencies(case):
+        return run_modal(case, 1, [7845.0, 15161.0], model="rigid").result.modes.frequencies_hz
+
+    base = frequencies(pocket)
+    f = np.ones(len(SEARCHED))
+    f[SEARCHED.index("contact_stiffness")] = 1.2
+    stiff = frequencies(perturbed(pocket, Scenario(factors=tuple(f))))
+    assert stiff == pytest.approx(base * np.sqrt(1.2), rel=1e-6)
+    weightless = dc_replace(pocket, gravity_m_per_s2=0.0)
+    f = np.ones(len(SEARCHED))
+    f[SEARCHED.index("density")] = 1.1
+    heavy = frequencies(perturbed(weightless, Scenario(factors=tuple(f))))
+    assert heavy == pytest.approx(frequencies(weightless) / np.sqrt(1.1), rel=1e-6)

@@ -8,18 +8,20 @@ from dataclasses import replace
 
 import numpy as np
 
+from clampopt.checks.stability import uncapped
+from clampopt.model.response import pass_setup
 from clampopt.model.uncertainty import SEARCHED, Scenario
 from clampopt.registry import CRITERIA
-from clampopt.study.robust import (MAX_ROUNDS, RobustRecord, ScenarioEvaluator, evaluator_member, input_names,
-                                   oracle_member, worst_scenarios)
+from clampopt.study.robust import (MAX_ROUNDS, DecidingCheck, RobustRecord, ScenarioEvaluator, evaluator_member,
+                                   input_names, worst_scenarios)
 
 
 def deciding_check(case, k: int, criterion: str, certified: bool):
     """``(scenario, applied forces) -> holds?`` under the deciding criterion: the full
-    nonlinear check at every position (certified) or the fast criterion with every check."""
-    if certified:
-        return lambda sc, f: bool(oracle_member(case, k, sc).check.confirm(f).stable)
-    return lambda sc, f: bool(evaluator_member(case, k, criterion, sc).check(f, all_checks=True).stable)
+    nonlinear check at every position (certified) or the fast criterion with every check
+    (:class:`clampopt.study.robust.DecidingCheck`, one check kept a scenario)."""
+    check = DecidingCheck(case, k, criterion, certified)
+    return lambda sc, f: check(sc, f, full=True)
 
 
 def holds_over_set(case, k: int, clamp_forces_n, criterion: str, certified: bool) -> bool:
@@ -114,17 +116,17 @@ def _on_nominal(case, k, o, run, record, certified, crit):
     the plots and the chatter figures); unverified over the set: not stable."""
     from clampopt.checks.criteria import with_yield
 
-    f = run.result.clamp_forces_n
-    ev = ScenarioEvaluator(case.uncertainty, [evaluator_member(case, k, crit.screen if certified else o.criterion, s)
-                                              for s in record.scenarios])
-    margins = ev(f, all_checks=True)
-    if certified and run.check is not None:
-        margins = with_yield(crit.verdict(margins, run.check))
+    margins = run.result.margins  # every check over the set the last round solved on
+    if not record.verified:  # the set grew after the last solve: its margins over the larger set
+        crit_name = crit.screen if certified else o.criterion
+        ev = ScenarioEvaluator(case.uncertainty, [evaluator_member(case, k, crit_name, s) for s in record.scenarios])
+        margins = ev(run.result.clamp_forces_n, all_checks=True)
+        if certified and run.check is not None:
+            margins = with_yield(crit.verdict(margins, run.check))
     stable = bool(run.result.stable and record.verified and margins.stable)
     result = replace(run.result, margins=margins, stable=stable,
                      message=run.result.message or record.message)
-    nominal = evaluator_member(case, k, o.criterion if not certified else crit.screen, Scenario())
-    return replace(run, case=case, setup=nominal.check.setup, result=result, robust=record)
+    return replace(run, case=case, setup=pass_setup(uncapped(case), k), result=result, robust=record)
 
 
 __all__ = ["run_robust", "input_names"]

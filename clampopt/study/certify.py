@@ -101,7 +101,7 @@ def _bisect(holds, d, s_fail: float, s_hold: float, rel_tol: float) -> tuple[flo
     return s_fail, s_hold
 
 
-def _halton(n: int, dim: int) -> np.ndarray:
+def halton(n: int, dim: int) -> np.ndarray:
     primes: list[int] = []
     k = 2
     while len(primes) < dim:  # the first ``dim`` primes (one base per clamp)
@@ -139,7 +139,7 @@ def scan_directions(n_clamps: int, lower: np.ndarray, upper: np.ndarray, count: 
         p = lower.copy()
         p[j] = upper[j]
         pts.append(p)
-    h = _halton(max(count - len(pts), 0), n_clamps)
+    h = halton(max(count - len(pts), 0), n_clamps)
     pts += list(lower + h * (upper - lower))
     d = np.array(pts, float)
     return d / np.linalg.norm(d, axis=1, keepdims=True)

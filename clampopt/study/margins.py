@@ -21,14 +21,13 @@ itself does not assume it: docs/model.md 8.4); each figure is the bracket's hold
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from clampopt.model.case import Case
-from clampopt.model.response import pass_setup
-from clampopt.model.statics import StaticInfeasibleError
-from clampopt.model.uncertainty import SEARCHED, Scenario, perturbed
+from clampopt.model.uncertainty import SEARCHED, Scenario
+from clampopt.study.robust import DecidingCheck
 
 #: relative width of every bracket
 REL_TOL = 0.01
@@ -69,59 +68,6 @@ class AnswerMargins:
             out.append("sensitivity of ||F|| (% per % of the input): "
                        + ", ".join(f"{n} {v:+.2f}" for n, v in ranked))
         return out
-
-
-class _Holds:
-    """``(scenario, F) -> holds?`` under the deciding criterion, one setup a scenario."""
-
-    def __init__(self, case: Case, k: int, criterion: str, certified: bool, active=None):
-        self.case, self.k, self.criterion, self.certified = case, k, criterion, certified
-        self.active = None if active is None or len(active) == 0 else [int(p) for p in active]
-        self._checks: dict[Scenario, object] = {}
-        self.calls = 0
-
-    def _check(self, sc: Scenario):
-        if sc not in self._checks:
-            c = replace(perturbed(self.case, sc), uncertainty=None)
-            if self.certified:
-                from clampopt.study.oracle import NonlinearOracle
-
-                oracle = NonlinearOracle(c, pass_setup(c, self.k))
-                if self.active is not None:
-                    oracle.seed_active(self.active)
-                self._checks[sc] = oracle
-            else:
-                from clampopt.checks.stability import PassEvaluator
-
-                ev = PassEvaluator(c, self.k, self.criterion)
-                ev.chatter_in_search = True  # chatter at its active positions; ``full``: everywhere
-                self._checks[sc] = ev
-        return self._checks[sc]
-
-    def __call__(self, sc: Scenario, clamp_forces_n, full: bool = False) -> bool:
-        """The check (a fast criterion: chatter at the positions that have failed it so far;
-        ``full``: at every position that cuts, as the answer's own evaluation)."""
-        self.calls += 1
-        chk = self._check(sc)
-        f = np.asarray(clamp_forces_n, float)
-        if self.certified:  # full: every position; else the positions that decided the search
-            return bool(chk.check(f, full=full or self.active is None)[0])
-        try:
-            return bool(chk(f, all_checks=full).stable)
-        except StaticInfeasibleError:
-            return False
-
-    def confirmed(self, compute, at) -> float:
-        """``compute()`` again until the full check holds at ``at(value)`` (a failing position
-        joins the active set, so the next bracket sees it); nan after three tries."""
-        for _ in range(3):
-            v = compute()
-            if not np.isfinite(v) or (self.certified and self.active is None):
-                return v
-            sc, f = at(v)
-            if self(sc, f, full=True):
-                return v
-        return float("nan")
 
 
 def _bracket(holds_at, lo: float, hi: float, rising: bool) -> float:
@@ -175,7 +121,7 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
     only (a derivative estimate, not a certificate); the two factors are bracketed with the
     check at every position."""
     t0 = time.perf_counter()
-    holds = _Holds(case, k, criterion, certified, active_positions)
+    holds = DecidingCheck(case, k, criterion, certified, active_positions)
     f = np.asarray(clamp_forces_n, float)
     nominal = Scenario()
     if not holds(nominal, f, full=True):

@@ -34,6 +34,7 @@ from clampopt.model.case import Case
 from clampopt.model.response import pass_setup
 from clampopt.model.statics import StaticInfeasibleError
 from clampopt.model.uncertainty import SEARCHED, Scenario, UncertaintySet, perturbed
+from clampopt.study.certify import halton
 
 #: scenario-set rounds at most (each adds the worst scenario found at the previous answer)
 MAX_ROUNDS = 5
@@ -45,13 +46,6 @@ CHECKED_PER_ROUND = 3
 NEAR_LIMIT = 0.98
 #: corners of the searched box are tried up to this many searched inputs (2^6 = 64)
 MAX_CORNER_INPUTS = 6
-
-
-def halton(n: int, dim: int) -> np.ndarray:
-    """The first ``n`` points of the Halton sequence in [0, 1)^dim (bases: the first primes)."""
-    from clampopt.study.certify import _halton
-
-    return _halton(n, dim)
 
 
 @dataclass
@@ -177,6 +171,61 @@ def oracle_member(case: Case, k: int, scenario: Scenario) -> Member:
 
     c = scenario_case(case, scenario)
     return Member(scenario, c, NonlinearOracle(c, pass_setup(c, k)))
+
+
+class DecidingCheck:
+    """``(scenario, F) -> holds?`` under the deciding criterion, one setup and check a scenario
+    (kept: a scenario checked again reuses its setup, active positions and cache). ``full``:
+    the certificate's check (every position, chatter included); else, under the certified
+    criterion, on ``active`` positions, and under a fast one with chatter at the positions
+    that have failed it so far."""
+
+    def __init__(self, case: Case, k: int, criterion: str, certified: bool, active=None):
+        self.case, self.k, self.criterion, self.certified = case, k, criterion, certified
+        self.active = None if active is None or len(active) == 0 else [int(p) for p in active]
+        self._checks: dict[Scenario, object] = {}
+        self.calls = 0
+
+    def _check(self, sc: Scenario):
+        if sc not in self._checks:
+            c = scenario_case(self.case, sc)
+            if self.certified:
+                from clampopt.study.oracle import NonlinearOracle
+
+                oracle = NonlinearOracle(c, pass_setup(c, self.k))
+                if self.active is not None:
+                    oracle.seed_active(self.active)
+                self._checks[sc] = oracle
+            else:
+                ev = PassEvaluator(c, self.k, self.criterion)
+                ev.chatter_in_search = True  # chatter at its active positions; ``full``: everywhere
+                self._checks[sc] = ev
+        return self._checks[sc]
+
+    def __call__(self, sc: Scenario, clamp_forces_n, full: bool = False) -> bool:
+        """The check (a fast criterion: chatter at the positions that have failed it so far;
+        ``full``: at every position that cuts, as the answer's own evaluation)."""
+        self.calls += 1
+        chk = self._check(sc)
+        f = np.asarray(clamp_forces_n, float)
+        if self.certified:  # full: every position; else the positions that decided the search
+            return bool(chk.check(f, full=full or self.active is None)[0])
+        try:
+            return bool(chk(f, all_checks=full).stable)
+        except StaticInfeasibleError:
+            return False
+
+    def confirmed(self, compute, at) -> float:
+        """``compute()`` again until the full check holds at ``at(value)`` (a failing position
+        joins the active set, so the next bracket sees it); nan after three tries."""
+        for _ in range(3):
+            v = compute()
+            if not np.isfinite(v) or (self.certified and self.active is None):
+                return v
+            sc, f = at(v)
+            if self(sc, f, full=True):
+                return v
+        return float("nan")
 
 
 def candidate_scenarios(uset: UncertaintySet) -> list[Scenario]:
