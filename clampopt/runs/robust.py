@@ -80,9 +80,9 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
     verified, wc, message = False, None, ""
     first = None
     for rnd in range(1, MAX_ROUNDS + 1):
-        # every round searches as the pass would (a later round started locally from the previous
-        # round's answer found a worse branch and needed a round more: pocket-pads pass 1, 6613 N
-        # in 3 rounds and 34 s against 6409 N in 2 rounds and 14 s)
+        # every round searches as the pass would: a later round started locally from the previous
+        # round's answer found a worse branch and needed a round more (pocket-pads pass 1, measured
+        # with the first, fast-check screen: 6613 N in 3 rounds against 6409 N in 2)
         run = solve(case, k, o, crit, progress, start, scenarios=scenarios)
         first = first or run
         if not run.result.stable:

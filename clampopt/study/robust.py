@@ -36,13 +36,13 @@ from clampopt.model.statics import StaticInfeasibleError
 from clampopt.model.uncertainty import SEARCHED, Scenario, UncertaintySet, perturbed
 from clampopt.study.certify import halton
 
-#: scenario-set rounds at most (each adds the worst scenario found at the previous answer)
+#: scenario-set rounds at most (each adds the failing scenarios found at the previous answer)
 MAX_ROUNDS = 5
 #: scenarios the deciding check is run at, per round (the screen ranks them) ...
 CHECKED_PER_ROUND = 3
-#: ... and every other one whose score is at least this: a screen that says "near or past the
-#: limit" is never overruled by its own ranking (ties at "fails" are common: the screen's short,
-#: kinematic simulations fail where the full check holds, and the other way round)
+#: ... and, when those hold, every other one whose score is at least this, to the first that
+#: fails: a screen that says "near or past the limit" is never overruled by its own ranking (it
+#: looks at 3 positions, the deciding check at every one)
 NEAR_LIMIT = 0.98
 #: corners of the searched box are tried up to this many searched inputs (2^6 = 64)
 MAX_CORNER_INPUTS = 6
