@@ -200,6 +200,41 @@ def bench_nonlinear(case) -> None:
               f"{'regenerative chip + tool modes' if regen else 'kinematic drive'}: {t_nl:7.3f} s")
     t_fail = median_ms(lambda: simulate_nonlinear(case, setup, 0, [3000, 3000], stop_at_failure=True), 9) / 1e3
     print(f"  a failing position, stopped at the first separation after the transient: {t_fail:7.3f} s")
+    steady = dict(stop_at_failure=True, stop_at_steady_state=True)
+    t_st = median_ms(lambda: simulate_nonlinear(case, setup, 0, [7845, 15161], **steady), 9) / 1e3
+    res = simulate_nonlinear(case, setup, 0, [7845, 15161], **steady)
+    print(f"  the search's check, stopped at the periodic steady state ({res.revolutions} revolutions): {t_st:7.3f} s")
+
+
+def timed(fn, *args, **kwargs):
+    """``(fn(*args, **kwargs), wall seconds)``."""
+    t = time.perf_counter()
+    out = fn(*args, **kwargs)
+    return out, time.perf_counter() - t
+
+
+def bench_robust() -> None:
+    """One robust certified pass (the shop-floor set on ``configs/pocket.yaml``) against the
+    deterministic one: first and last pass, then a continued pass (2 after 1)."""
+    import dataclasses
+
+    from clampopt.runs.optimize import PassAnswer, optimize_options, run_optimize
+
+    case = load_config(ROOT / "configs" / "pocket.yaml", ROOT / "configs" / "uncertainty" / "shop-floor.yaml")
+    det_case = dataclasses.replace(case, uncertainty=None)
+    o = optimize_options(case)
+    run_optimize(det_case, 1, o)  # JIT warm-up
+    for k in (1, case.resolve_pass("last")):
+        det, t_det = timed(run_optimize, det_case, k, o)
+        rob, t_rob = timed(run_optimize, case, k, o)
+        print(f"robust certified pass {k}: {t_rob:.1f} s ({rob.robust.rounds} rounds, |F| {rob.result.norm_n:.0f} N) "
+              f"against deterministic {t_det:.2f} s (|F| {det.result.norm_n:.0f} N): {t_rob / t_det:.1f}x")
+        if k == 1:
+            first_det, first_rob = det, rob
+    det2, t_det = timed(run_optimize, det_case, 2, o, start=PassAnswer.of(first_det))
+    _, t_rob = timed(run_optimize, case, 2, o, start=PassAnswer.of(first_rob))
+    print(f"robust certified pass 2 continued from pass 1: {t_rob:.1f} s against deterministic {t_det:.2f} s "
+          f"(|F| {det2.result.norm_n:.0f} N): {t_rob / t_det:.1f}x")
 
 
 def bench_chatter_check(case) -> None:
@@ -381,6 +416,9 @@ def main() -> None:
         return
     if "--toolpath" in sys.argv:
         bench_toolpath(case)
+        return
+    if "--robust" in sys.argv:
+        bench_robust()
         return
     bench_static(case)
     bench_modal(case)

@@ -115,7 +115,7 @@ from clampopt.kernels.nonlinear import (CONE_TOLERANCE, TANGENTIAL_ELASTIC, TANG
                                        TANGENTIAL_PRELOAD, TANGENTIAL_SECANT, ContactOutput, ContactParams,
                                        NonlinearStepping, NonlinearSystem, TangentialState, contact_forces,
                                        integrate_contact_nonlinear)
-from clampopt.checks.regeneration import regen_system, regeneration_summary, tool_omega_max_rad_per_s
+from clampopt.checks.regeneration import DEFECT_FLOOR, regen_system, regeneration_summary, tool_omega_max_rad_per_s
 from clampopt.checks.nonlinear_result import NonlinearPassResult, NonlinearResult  # noqa: F401 (re-exported)
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
@@ -321,7 +321,7 @@ def _build_result(case: Case, setup: PassSetup, p_idx: int, clamp_forces_n: np.n
     n_after = revolutions - transient_revolutions
     window = min(drift_window, len(mean_q) - 1)
     dq = (mean_q[-1] - mean_q[-1 - window]) / max(window, 1)
-    arms = fx.positions_m - setup.masses[p_idx].center_of_mass_m
+    arms = _contact_arms_m(case, setup, p_idx)
     contact_drift = np.linalg.norm(dq[:3] + np.cross(dq[3:], arms), axis=1)
     return NonlinearResult(
         names=fx.names,
@@ -387,6 +387,21 @@ def _with_half_step_convergence(result: NonlinearResult, case: Case, setup: Pass
     return replace(result, convergence=conv)
 
 
+def _contact_arms_m(case: Case, setup: PassSetup, p_idx: int) -> np.ndarray:
+    """(n_c, 3) contact positions from the centre of mass (the reference point of q)."""
+    return case.fixture.positions_m - setup.masses[p_idx].center_of_mass_m
+
+
+def _first_steady_revolution(transient_revolutions: int) -> int:
+    """The first revolution at whose end a steady-state exit leaves the regenerative growth fit
+    (:func:`~clampopt.checks.regeneration.growth_per_tooth`, revolutions from ``max(transient,
+    n // 2)``) its three revolutions, and the contraction test three after the transient."""
+    r = transient_revolutions + 3
+    while (r + 1) - max(transient_revolutions, (r + 1) // 2, 1) < 3:
+        r += 1
+    return r
+
+
 def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_forces_n, revolutions=None,
                        steps_per_tooth_or_dt=None, drift_tol_m: float = 1e-7, load_scale: float = 1.0,
                        constant_load=None, *, clamp_model: str = "locked", tangential_model: str = "elastic",
@@ -395,7 +410,7 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                        dt_factor: float = 0.1, check_convergence: bool = False,
                        static: StaticSolution | None = None,
                        steps_per_revolution: int | None = None, regenerative: bool = True,
-                       stop_at_failure: bool = False) -> NonlinearResult:
+                       stop_at_failure: bool = False, stop_at_steady_state: bool = False) -> NonlinearResult:
     """Nonlinear time-domain check (docs/model.md Section 7, check 4) at one sampled tool position.
 
     ``revolutions``: default ``case.analysis.revolutions``. ``steps_per_tooth_or_dt``:
@@ -413,12 +428,18 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     regenerative chip (:mod:`clampopt.checks.regeneration`); False (or a ``constant_load``):
     the kinematic drive of a chatter-free cut. ``stop_at_failure``: stop at the end of the
     first revolution after the transient in which a contact separates (the verdict is
-    decided; the result then covers the revolutions computed: the search's oracle). See the
-    module docstring for the model."""
+    decided; the result then covers the revolutions computed: the search's oracle).
+    ``stop_at_steady_state``: stop as soon as the periodic steady state is reached with the
+    verdict "holds" (:func:`~clampopt.kernels.nonlinear._steady`: no separation or slip since
+    the transient, min / max P changing by at most 1e-4 of the static force and contracting,
+    drift below a tenth of its tolerance, the regenerative defect decaying); the drift is then
+    averaged over the revolutions after the transient, and a truncated run whose verdict is
+    not "holds" is run again to full length. See the module docstring for the model."""
     p_idx, mode = _check_options(setup, position_index, clamp_model, tangential_model, damping_model)
     fc = np.asarray(clamp_forces_n, float).ravel()
     n_rev, transient_revolutions, drift_window = _revolution_windows(case, revolutions, ramp_revolutions,
                                                                      transient_revolutions, drift_window)
+    full_drift_window = drift_window
     problem = setup.problems[p_idx]
     if static is None:
         static = solve_static(problem, fc)
@@ -441,12 +462,23 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     ramp_steps = int(round(ramp_revolutions * spr))
     decimate = max(1, spr // setup.generalized_force.shape[1])
     rg = regen_system(case, setup, p_idx, spr, dt, load_scale) if regen_on else None
+    arms = _contact_arms_m(case, setup, p_idx)
+    stepping = NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt),
+                                 int(transient_revolutions) if stop_at_failure else -1)
+    if stop_at_steady_state:
+        stepping = stepping._replace(
+            steady_transient_rev=int(transient_revolutions),
+            steady_first_rev=_first_steady_revolution(int(transient_revolutions)),
+            p_scale_n=np.maximum(np.abs(static.normal_force_n), 1.0),
+            drift_window=int(drift_window), drift_tol_m=float(drift_tol_m),
+            arm_m=float(np.max(np.linalg.norm(arms, axis=1), initial=0.0)), defect_floor_rel=DEFECT_FLOOR)
     histories = integrate_contact_nonlinear(
         NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force),
-        NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt),
-                          int(transient_revolutions) if stop_at_failure else -1),
-        cp, state0, p0, rg)
-    n_rev = histories[2].shape[0]  # fewer when stopped at a failure
+        stepping, cp, state0, p0, rg)
+    n_rev_done = histories[2].shape[0]  # fewer when stopped at a failure or in the steady state
+    if n_rev_done < n_rev and stop_at_steady_state:
+        drift_window = min(drift_window, max(n_rev_done - transient_revolutions - 1, 1))
+    n_rev = n_rev_done
     result = _build_result(case, setup, p_idx, fc, static, histories, clamp_model=clamp_model,
                            tangential_model=tangential_model, damping_model=damping_model, dt_s=dt,
                            steps_per_rev=spr, revolutions=n_rev, ramp_revolutions=ramp_revolutions,
@@ -455,6 +487,15 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                            initial_residual_n=initial_residual,
                            regeneration=None if rg is None else regeneration_summary(case, rg, histories,
                                                                                      transient_revolutions))
+    if stop_at_steady_state and n_rev_done < stepping.n_steps // spr and not result.separated and not result.stable:
+        # a steady-state exit whose verdict does not hold on what was computed: the full run decides
+        return simulate_nonlinear(case, setup, position_index, fc, revolutions, steps_per_tooth_or_dt, drift_tol_m,
+                                  load_scale, constant_load, clamp_model=clamp_model,
+                                  tangential_model=tangential_model, damping_model=damping_model,
+                                  ramp_revolutions=ramp_revolutions, transient_revolutions=transient_revolutions,
+                                  drift_window=full_drift_window, dt_factor=dt_factor, check_convergence=check_convergence, static=static,
+                                  steps_per_revolution=steps_per_revolution, regenerative=regenerative,
+                                  stop_at_failure=stop_at_failure)
     if not check_convergence:
         return result
     return _with_half_step_convergence(result, case, setup, static, load_scale, constant_load)

@@ -33,14 +33,36 @@ def series_force(approach_m, kappa, lin):
     s = math.sqrt(approach_m / kappa)
     if lin > 0.0:
         s = min(s, np.cbrt(approach_m / lin))
-        for _ in range(NEWTON_ITERATIONS):
-            f = (lin * s + kappa) * s * s - approach_m
-            df = (3.0 * lin * s + 2.0 * kappa) * s
-            step = f / df
-            s -= step
-            if step <= NEWTON_REL_STEP * s:
-                break
+        s = _newton_cube_root(approach_m, kappa, lin, s)
     return s * s * s
+
+
+@njit(cache=True)
+def series_force_near(approach_m, kappa, lin, p_guess_n):
+    """:func:`series_force` with Newton's method started at ``s = p_guess^(1/3)`` (the
+    previous time step's force; ``p_guess <= 0``: the cold start). From any ``s > 0`` one
+    Newton step of the convex increasing ``lin s^3 + kappa s^2 - delta`` lands at or above
+    the root, and the iteration decreases monotonically from there: the same root to the
+    same relative step, in 1-2 iterations instead of 5-7 when the force changes little."""
+    if approach_m <= 0.0:
+        return 0.0
+    if kappa == 0.0 or lin <= 0.0 or p_guess_n <= 0.0:
+        return series_force(approach_m, kappa, lin)
+    return _newton_cube_root(approach_m, kappa, lin, np.cbrt(p_guess_n)) ** 3
+
+
+@njit(cache=True)
+def _newton_cube_root(approach_m, kappa, lin, s):
+    """Newton's method for ``s = P^(1/3)`` from ``s``; stops when the step is at most
+    ``NEWTON_REL_STEP s`` in magnitude (a first step from below the root is negative)."""
+    for _ in range(NEWTON_ITERATIONS):
+        f = (lin * s + kappa) * s * s - approach_m
+        df = (3.0 * lin * s + 2.0 * kappa) * s
+        step = f / df
+        s -= step
+        if abs(step) <= NEWTON_REL_STEP * s:
+            break
+    return s
 
 
 @njit(cache=True)

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from clampopt.kernels.contact import series_force, series_normal_force_reference
+from clampopt.kernels.contact import series_force_near, series_normal_force_reference
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
@@ -85,6 +85,16 @@ class NonlinearStepping(NamedTuple):
     decimate: int  # history every ``decimate`` steps
     dt_s: float
     stop_after_rev: int = -1  # >= 0: stop at the end of the first revolution from this one with a separation
+    # steady-state exit (:func:`_steady`): >= 0 the entry transient's revolutions; the run may
+    # stop at the end of a revolution r >= steady_first_rev that has reached its periodic state
+    steady_transient_rev: int = -1
+    steady_first_rev: int = 0
+    steady_rel_tol: float = 1e-2  # change of min / max P (and slip) per revolution, relative
+    p_scale_n: np.ndarray = np.ones(1)  # (n_c,) force scale of each contact (its static P, >= 1 N)
+    drift_window: int = 1  # revolutions of the drift average (as the verdict's)
+    drift_tol_m: float = 0.0  # the verdict's drift tolerance per revolution
+    arm_m: float = 0.0  # largest distance of a contact from the reference point of q
+    defect_floor_rel: float = 0.0  # regenerative defect below this times max |r|: settled
 
 
 class RegenSystem(NamedTuple):
@@ -144,7 +154,7 @@ def contact_forces(d, d_prev, cp, state, out):
             p = cp.clamp_force[i]
             inel[j + 2] = dz
         else:
-            p = series_force(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i])
+            p = series_force_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
         out.p[i] = p
         if p <= 0.0:
             # separated: no force; a later contact starts from an unloaded reference
@@ -204,8 +214,10 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
     kinematic drive table; then also (:func:`_integrate` outputs 8-12) the per-revolution
     regeneration statistics and the decimated relative displacement and tool force.
     ``stepping.stop_after_rev >= 0``: the run stops at the end of the first revolution from
-    that one in which a contact separates (the verdict is decided); the outputs then cover
-    the revolutions computed."""
+    that one in which a contact separates (the verdict is decided);
+    ``stepping.steady_transient_rev >= 0``: it stops at the end of the first revolution in
+    which the periodic steady state is reached with the verdict "holds" (:func:`_steady`). The
+    outputs then cover the revolutions computed."""
     out = _integrate(sys, stepping, cp, state0, p_init, no_regeneration() if regen is None else regen)
     n_done = int(out[12])
     if n_done < stepping.n_steps:  # stopped early: the revolutions and history samples computed
@@ -268,6 +280,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     hist_r = np.zeros((n_hist if rg.active else 0, 2))
     hist_f = np.zeros((n_hist if rg.active else 0, 3))
     n_done = n_steps
+    r_max = 0.0
     for n in range(n_steps):
         # local contact displacements d = W^T q
         for k in range(n3):
@@ -289,6 +302,9 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             for a in range(n_dof):
                 rx -= rg.wp_cut[0, a] * q[a]
                 ry -= rg.wp_cut[1, a] * q[a]
+            r_size = math.sqrt(rx * rx + ry * ry)
+            if r_size > r_max:
+                r_max = r_size
             slot = n % steps_per_rev
             back = (n - rg.delay_steps) % steps_per_rev
             ox = rx - ring[back, 0] if n >= rg.delay_steps else rx
@@ -368,12 +384,17 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             q[a] += dt * vn[a]
         for m in range(n_m):
             xt[m] += dt * vt[m]
-        if stepping.stop_after_rev >= 0 and r >= stepping.stop_after_rev and (n + 1) % steps_per_rev == 0:
-            separated = False
-            for i in range(n_c):
-                if sep_rev[r, i] > 0 or min_p[r, i] <= 0.0:
-                    separated = True
-            if separated:
+        if (n + 1) % steps_per_rev == 0:
+            if stepping.stop_after_rev >= 0 and r >= stepping.stop_after_rev:
+                separated = False
+                for i in range(n_c):
+                    if sep_rev[r, i] > 0 or min_p[r, i] <= 0.0:
+                        separated = True
+                if separated:
+                    n_done = n + 1
+                    break
+            if _steady(r, stepping, min_p, max_p, slip_rev, sep_rev, mean_q, rg.active,
+                       rev_defect if rg.runout else tooth_defect, out_of_cut, r_max):
                 n_done = n + 1
                 break
     for r in range(n_rev):
@@ -383,6 +404,82 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
                 mean_q[r, a] /= count
     return (hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q, tooth_defect, rev_defect, out_of_cut,
             hist_r, hist_f, n_done)
+
+
+#: the steady-state exit's contraction: the change of min / max P from one revolution to the
+#: next must be at most this factor times the larger of the two changes before it (and the
+#: regenerative defect must shrink by it), so that the changes still to come sum to at most
+#: ``2 STEADY_RATIO / (1 - STEADY_RATIO)`` times the last
+STEADY_RATIO = 0.8
+#: ... and the smallest relative normal force must stand this many times above that sum
+STEADY_MARGIN = 10.0
+
+
+@njit(cache=True)
+def _p_change(min_p, max_p, p_scale_n, r):
+    """The largest change of a contact's min or max P from revolution ``r - 1`` to ``r``,
+    relative to its force scale."""
+    d = 0.0
+    for i in range(min_p.shape[1]):
+        d = max(d, abs(min_p[r, i] - min_p[r - 1, i]) / p_scale_n[i], abs(max_p[r, i] - max_p[r - 1, i]) / p_scale_n[i])
+    return d
+
+
+@njit(cache=True)
+def _steady(r, s, min_p, max_p, slip_rev, sep_rev, mean_q, regen, defect, out_of_cut, r_max):
+    """The run has reached its periodic steady state at the end of revolution ``r``, with the
+    verdict "holds" decided (docs/model.md Section 7, check 4, steady-state exit). From the
+    transient on no contact separated; each contact's slip per revolution changed by at most
+    ``steady_rel_tol`` of itself (cyclic micro-slip) or shrank by ``STEADY_RATIO`` (the slip of
+    the entry dying out) in each of the last two revolutions; the change
+    ``D_r`` of every contact's min and max P from the revolution before is at most
+    ``steady_rel_tol`` of its force scale and contracts, ``D_r <= STEADY_RATIO max(D_(r-1),
+    D_(r-2))``, so the changes to come sum to at most ``2 D_r STEADY_RATIO / (1 -
+    STEADY_RATIO)``, and every min P stands ``STEADY_MARGIN`` times above that; the drift
+    over the verdict's window is at most a tenth of its tolerance (at every contact, bounded
+    by ``|dq_t| + |dq_r| arm``); regenerative: no tooth out of the cut since the transient and
+    the defect contracting by ``STEADY_RATIO`` a revolution (or below its floor)."""
+    t = s.steady_transient_rev
+    if t < 0 or r < max(s.steady_first_rev, t + 3):
+        return False
+    n_c = min_p.shape[1]
+    for k in range(t, r + 1):
+        for i in range(n_c):
+            if sep_rev[k, i] > 0 or min_p[k, i] <= 0.0:
+                return False
+    for k in range(r - 1, r + 1):  # each contact's slip a revolution settles (cyclic micro-slip) or dies out
+        for i in range(n_c):
+            now, before = slip_rev[k, i], slip_rev[k - 1, i]
+            if abs(now - before) > s.steady_rel_tol * now and now > STEADY_RATIO * before:
+                return False
+    p_rel = np.inf
+    for i in range(n_c):
+        p_rel = min(p_rel, min_p[r, i] / s.p_scale_n[i])
+    d_now = _p_change(min_p, max_p, s.p_scale_n, r)
+    if d_now > s.steady_rel_tol or d_now > STEADY_RATIO * max(_p_change(min_p, max_p, s.p_scale_n, r - 1),
+                                                              _p_change(min_p, max_p, s.p_scale_n, r - 2)):
+        return False
+    if p_rel <= STEADY_MARGIN * 2.0 * d_now * STEADY_RATIO / (1.0 - STEADY_RATIO):
+        return False
+    w = min(s.drift_window, r - t)
+    dt_sq = 0.0
+    dr_sq = 0.0
+    for a in range(3):
+        dt_sq += (mean_q[r, a] - mean_q[r - w, a]) ** 2
+        dr_sq += (mean_q[r, a + 3] - mean_q[r - w, a + 3]) ** 2
+    # mean_q holds each revolution's sum over its steps (divided at the end of the run)
+    drift = (math.sqrt(dt_sq) + math.sqrt(dr_sq) * s.arm_m) / (w * s.steps_per_rev)
+    if drift > 0.1 * s.drift_tol_m:
+        return False
+    if regen:
+        for k in range(t, r + 1):
+            if out_of_cut[k] > 0:
+                return False
+        floor = s.defect_floor_rel * r_max
+        if defect[r] > floor and (defect[r] > STEADY_RATIO * defect[r - 1]
+                                  or defect[r - 1] > STEADY_RATIO * defect[r - 2]):
+            return False
+    return True
 
 
 # --------------------------------------------------------------------------- references

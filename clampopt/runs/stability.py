@@ -175,6 +175,8 @@ def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | No
             return bool(PassEvaluator(case, k, crit)(forces).stable)
         from clampopt.study.certify import NonlinearOracle
 
-        return NonlinearOracle(case, PassEvaluator(case, k, obj.screen).setup).check(forces, full=True)[0]
+        # a verification, not a search: every revolution (no steady-state exit)
+        return NonlinearOracle(case, PassEvaluator(case, k, obj.screen).setup, steady_exit=False).check(
+            forces, full=True)[0]
     except StaticInfeasibleError:
         return False

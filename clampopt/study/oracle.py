@@ -33,10 +33,16 @@ class NonlinearOracle:
     ``confirm`` always evaluate it (every position that cuts); the search's checks only once a
     confirmation has found chatter (``chatter_in_search``), at the chatter check's active
     positions, before the integrations once chatter has failed more often than they have in
-    this pass, after them otherwise."""
+    this pass, after them otherwise.
 
-    def __init__(self, case: Case, setup: PassSetup, **nonlinear_kwargs):
+    ``steady_exit`` (default): the search's integrations stop at the periodic steady state
+    (``simulate_nonlinear(stop_at_steady_state=True)``); ``confirm``, the certificate, always
+    runs every revolution, so a steady-state exit can cost the search a step, never the
+    certificate its verdict."""
+
+    def __init__(self, case: Case, setup: PassSetup, steady_exit: bool = True, **nonlinear_kwargs):
         self.case, self.setup = case, setup
+        self.steady_exit = steady_exit
         self.kwargs = nonlinear_kwargs
         self.order: list[int] = []  # active positions, most recent failure first
         self.simulations = 0
@@ -69,7 +75,8 @@ class NonlinearOracle:
     def _one(self, f: np.ndarray, p: int) -> bool:
         self.simulations += 1
         try:
-            res = simulate_nonlinear(self.case, self.setup, p, f, stop_at_failure=True, **self.kwargs)
+            res = simulate_nonlinear(self.case, self.setup, p, f, stop_at_failure=True,
+                                     stop_at_steady_state=self.steady_exit, **self.kwargs)
         except StaticInfeasibleError:
             return False
         return bool(res.stable) and self.within_yield(res.static_normal_force_n)

@@ -192,7 +192,7 @@ class DecidingCheck:
             if self.certified:
                 from clampopt.study.oracle import NonlinearOracle
 
-                oracle = NonlinearOracle(c, pass_setup(c, self.k))
+                oracle = NonlinearOracle(c, pass_setup(c, self.k), steady_exit=False)  # every revolution
                 if self.active is not None:
                     oracle.seed_active(self.active)
                 self._checks[sc] = oracle
@@ -301,7 +301,7 @@ class Screen:
         positions = self.nonlinear_positions or list(range(setup.n_positions))
         use = np.zeros(len(positions))
         for i, p in enumerate(positions):
-            r = simulate_nonlinear(case, setup, p, self.f)
+            r = simulate_nonlinear(case, setup, p, self.f, stop_at_failure=True, stop_at_steady_state=True)
             with np.errstate(divide="ignore", invalid="ignore"):
                 u = np.where(r.static_normal_force_n > 0, 1.0 - r.min_normal_force_n / r.static_normal_force_n, 0.0)
             use[i] = float(np.max(u)) if r.stable else 2.0
