@@ -30,11 +30,19 @@ def series_force(approach_m, kappa, lin):
         return 0.0
     if kappa == 0.0:  # linear law
         return approach_m / lin
+    s = _cold_root(approach_m, kappa, lin)
+    return s * s * s
+
+
+@njit(cache=True)
+def _cold_root(approach_m, kappa, lin):
+    """``s = P^(1/3)`` of a Hertz law (``kappa > 0``, ``delta > 0``) from the smaller of the
+    two terms' bounds."""
     s = math.sqrt(approach_m / kappa)
     if lin > 0.0:
         s = min(s, np.cbrt(approach_m / lin))
         s = _newton_cube_root(approach_m, kappa, lin, s)
-    return s * s * s
+    return s
 
 
 @njit(cache=True)
@@ -44,11 +52,21 @@ def series_force_near(approach_m, kappa, lin, p_guess_n):
     Newton step of the convex increasing ``lin s^3 + kappa s^2 - delta`` lands at or above
     the root, and the iteration decreases monotonically from there: the same root to the
     same relative step, in 1-2 iterations instead of 5-7 when the force changes little."""
+    s = series_root_near(approach_m, kappa, lin, p_guess_n)
+    return s * s * s if kappa != 0.0 else s
+
+
+@njit(cache=True)
+def series_root_near(approach_m, kappa, lin, p_guess_n):
+    """``P^(1/3)`` of :func:`series_force_near` (a Hertz law, ``kappa > 0``; the linear law's
+    ``P`` itself), so that a caller needing both ``P`` and ``P^(-1/3)`` takes no cube root."""
     if approach_m <= 0.0:
         return 0.0
-    if kappa == 0.0 or lin <= 0.0 or p_guess_n <= 0.0:
-        return series_force(approach_m, kappa, lin)
-    return _newton_cube_root(approach_m, kappa, lin, np.cbrt(p_guess_n)) ** 3
+    if kappa == 0.0:
+        return approach_m / lin
+    if lin <= 0.0 or p_guess_n <= 0.0:
+        return _cold_root(approach_m, kappa, lin)
+    return _newton_cube_root(approach_m, kappa, lin, np.cbrt(p_guess_n))
 
 
 @njit(cache=True)

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from clampopt.kernels.contact import series_force_near, series_normal_force_reference
+from clampopt.kernels.contact import series_normal_force_reference, series_root_near
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
@@ -152,9 +152,14 @@ def contact_forces(d, d_prev, cp, state, out):
         slip[i] = 0.0
         if cp.force_clamp[i]:
             p = cp.clamp_force[i]
+            root = np.cbrt(p) if p > 0.0 else 0.0
             inel[j + 2] = dz
-        else:
-            p = series_force_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
+        elif cp.kappa[i] == 0.0:  # a linear law
+            p = series_root_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
+            root = np.cbrt(p) if p > 0.0 else 0.0
+        else:  # a Hertz law: P^(1/3) is what Newton's method solves for
+            root = series_root_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
+            p = root * root * root
         out.p[i] = p
         if p <= 0.0:
             # separated: no force; a later contact starts from an unloaded reference
@@ -175,7 +180,7 @@ def contact_forces(d, d_prev, cp, state, out):
             kx = cp.k_pre[i, 0]
             ky = cp.k_pre[i, 1]
         else:
-            soft = cp.c0[i] / np.cbrt(p)
+            soft = cp.c0[i] / root
             kx = 1.0 / (soft + cp.c1[i, 0])
             ky = 1.0 / (soft + cp.c1[i, 1])
         if mode == TANGENTIAL_INCREMENTAL:
@@ -260,6 +265,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     out = ContactOutput(np.zeros(n3), np.zeros(n3), np.zeros(n_c), np.zeros(n_c))
     x, inel, slip, p_now = out.x, out.inel, out.slip, out.p
     inel_prev = np.zeros(n3)
+    rate = np.zeros(n3)
     p_prev = np.zeros(n_c)
     state = TangentialState(state0.q_ref.copy(), state0.u_t.copy(), state0.q_t.copy())
     force = np.zeros(n_dof)
@@ -344,13 +350,18 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
         # elastic-motion damping: add C v_inel, v_inel = K^-1 W diag(k) (inelastic rate).
         # The increments of the last two steps are rates at n - 1/2 and n - 3/2; the
         # damping acts at n: extrapolate (second order)
+        moving = False  # any inelastic rate (slip, separation, a force clamp's stroke)
+        for k in range(n3):
+            rate[k] = (1.5 * inel[k] - 0.5 * inel_prev[k]) / dt
+            inel_prev[k] = inel[k]
+            if rate[k] != 0.0:
+                moving = True
         for a in range(n_dof):
             s = force[a]
-            for k in range(n3):
-                s += v_inel_map[a, k] * (1.5 * inel[k] - 0.5 * inel_prev[k]) / dt
+            if moving:
+                for k in range(n3):
+                    s += v_inel_map[a, k] * rate[k]
             rhs[a] = s
-        for k in range(n3):
-            inel_prev[k] = inel[k]
         for a in range(n_dof):
             s = 0.0
             for b in range(n_dof):
