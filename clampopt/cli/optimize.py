@@ -66,10 +66,10 @@ def optimize(config: Path = ConfigArg,
                                              help="compute nothing: print the passes of the range that "
                                                   "--skip-existing would compute (missing or computed from other "
                                                   "inputs), space-separated (the Snakemake workflow reads it)"),
-             margins: Optional[bool] = typer.Option(
-                 None, "--margins/--no-margins",
+             margins: bool = typer.Option(
+                 True, "--margins/--no-margins",
                  help="the answer's margins: cutting-force growth, clamp-force drop and the sensitivity to each "
-                      "input (default: on for one pass, off for a range)"),
+                      "input, for every pass (about 2 s a certified pass)"),
              uncertainty: Optional[Path] = UncertaintyOpt,
              quiet: bool = typer.Option(False, "--quiet", help="no progress on stderr"),
              output: Optional[Path] = OutOpt, no_plots: bool = NoPlotsOpt) -> None:
@@ -102,7 +102,7 @@ def optimize(config: Path = ConfigArg,
     with library_errors(), Progress(len(todo), "pass", quiet, plain_notes=single) as bar:
         for run in run_optimize_passes(case, todo, options, bar.note, stored=stored_answers(case, options)):
             path = path_of(run.pass_index)
-            if (single if margins is None else margins) and run.result.stable:
+            if margins and run.result.stable:
                 run = with_margins(run)
             with writing(path):
                 run.write(path)

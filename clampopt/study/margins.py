@@ -15,7 +15,9 @@ deciding criterion on the nominal inputs:
   between two branches it bounds the rise.
 
 The holding scale is assumed monotone along the ray between the bracket's ends (the search
-itself does not assume it: docs/model.md 8.4); each figure is the bracket's holding end.
+itself does not assume it: docs/model.md 8.4); each figure is the bracket's holding end. The
+brackets' nonlinear checks stop at the periodic steady state (docs/model.md 7.5, early exits):
+a figure, not a certificate.
 """
 
 from __future__ import annotations
@@ -121,7 +123,7 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
     only (a derivative estimate, not a certificate); the two factors are bracketed with the
     check at every position."""
     t0 = time.perf_counter()
-    holds = DecidingCheck(case, k, criterion, certified, active_positions)
+    holds = DecidingCheck(case, k, criterion, certified, active_positions, steady_exit=True)
     f = np.asarray(clamp_forces_n, float)
     nominal = Scenario()
     if not holds(nominal, f, full=True):

@@ -178,10 +178,12 @@ class DecidingCheck:
     (kept: a scenario checked again reuses its setup, active positions and cache). ``full``:
     the certificate's check (every position, chatter included); else, under the certified
     criterion, on ``active`` positions, and under a fast one with chatter at the positions
-    that have failed it so far."""
+    that have failed it so far. The nonlinear check runs every revolution unless
+    ``steady_exit`` (the margins' brackets: :mod:`clampopt.study.margins`)."""
 
-    def __init__(self, case: Case, k: int, criterion: str, certified: bool, active=None):
+    def __init__(self, case: Case, k: int, criterion: str, certified: bool, active=None, steady_exit: bool = False):
         self.case, self.k, self.criterion, self.certified = case, k, criterion, certified
+        self.steady_exit = steady_exit
         self.active = None if active is None or len(active) == 0 else [int(p) for p in active]
         self._checks: dict[Scenario, object] = {}
         self.calls = 0
@@ -192,7 +194,7 @@ class DecidingCheck:
             if self.certified:
                 from clampopt.study.oracle import NonlinearOracle
 
-                oracle = NonlinearOracle(c, pass_setup(c, self.k), steady_exit=False)  # every revolution
+                oracle = NonlinearOracle(c, pass_setup(c, self.k), steady_exit=self.steady_exit)
                 if self.active is not None:
                     oracle.seed_active(self.active)
                 self._checks[sc] = oracle
