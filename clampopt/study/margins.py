@@ -3,7 +3,8 @@ deciding criterion on the nominal inputs:
 
 * the **cutting-force factor**: the largest ``s`` with the check holding when every cutting
   coefficient is ``s k_c`` (the cutting force grows by ``s``), bracketed to
-  :data:`REL_TOL` (at most :data:`MAX_FACTOR`);
+  :data:`REL_TOL` (at most :data:`MAX_FACTOR`): from 1 outward in doubling steps
+  (:func:`_walk`), then bisected;
 * the **clamp-drop factor**: the smallest ``s`` with the check holding at ``s F`` (so the
   clamps may lose ``1 - s`` of their force), to the same tolerance;
 * the chatter margin (the spectral radius and ``a_p / a_lim``, computed with the answer);
@@ -85,16 +86,33 @@ def _bracket(holds_at, lo: float, hi: float, rising: bool) -> float:
     return lo if rising else hi
 
 
-def _holding_scale(holds, sc: Scenario, f: np.ndarray, s_hold: float | None = None) -> float:
-    """The smallest scale ``s`` with ``holds(sc, s F)`` (bracket around 1, widened as needed)."""
-    lo, hi = 0.8, 1.25
-    while holds(sc, lo * f) and lo > 0.05:
-        lo *= 0.8
-    while not holds(sc, hi * f):
-        hi *= 1.25
-        if hi > 20:
-            return float("inf")
-    return _bracket(lambda s: holds(sc, s * f), lo, hi, rising=False)
+def _walk(holds_at, start_holds: bool, up: bool, limit: float) -> tuple[float, float | None]:
+    """From 1 (where ``holds_at`` is ``start_holds``) outward, up or down, in steps whose
+    excess doubles from :data:`REL_TOL` (``1.01, 1.02, 1.04, ...`` or their reciprocals), to
+    ``limit`` at most: ``(a, b)``, the last value with the verdict of 1 and the first with the
+    other, or ``(limit, None)`` when the verdict never changes. An answer that is its own
+    minimum has its boundary within 1 %: one check finds it, where a bracket from 0.8-1.25
+    (or 1-8) takes 7-8."""
+    prev, excess = 1.0, REL_TOL
+    while True:
+        x = min(1.0 + excess, limit) if up else max(1.0 / (1.0 + excess), limit)
+        if holds_at(x) != start_holds:
+            return prev, x
+        if x == limit:
+            return x, None
+        prev, excess = x, 2.0 * excess
+
+
+def _holding_scale(holds, sc: Scenario, f: np.ndarray, holds_at_one: bool | None = None) -> float:
+    """The smallest scale ``s`` with ``holds(sc, s F)``, to :data:`REL_TOL` (inf above 20, 0.05
+    when it holds down to there); ``holds_at_one``: the verdict at ``s = 1`` if known."""
+    holds_at = lambda s: holds(sc, s * f)  # noqa: E731
+    one = holds_at(1.0) if holds_at_one is None else holds_at_one
+    if one:  # down to the first failing scale
+        a, b = _walk(holds_at, True, up=False, limit=0.05)
+        return a if b is None else _bracket(holds_at, b, a, rising=False)
+    a, b = _walk(holds_at, False, up=True, limit=20.0)
+    return float("inf") if b is None else _bracket(holds_at, a, b, rising=False)
 
 
 def sensitivity_scenario(case: Case, name: str) -> Scenario | None:
@@ -131,10 +149,14 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
                              time.perf_counter() - t0)
     full = certified  # the two factors at every position; the sensitivities on the active ones
     cut = lambda s: holds(Scenario(cutting_factor=s), f, full=full)  # noqa: E731
-    capped = holds(Scenario(cutting_factor=MAX_FACTOR), f, full=True)
-    factor = MAX_FACTOR if capped else holds.confirmed(
-        lambda: _bracket(cut, 1.0, MAX_FACTOR, rising=True), lambda v: (Scenario(cutting_factor=v), f))
-    s0 = holds.confirmed(lambda: _holding_scale(lambda sc, g: holds(sc, g, full=full), nominal, f),
+
+    def cutting_factor() -> float:
+        a, b = _walk(cut, True, up=True, limit=MAX_FACTOR)
+        return a if b is None else _bracket(cut, a, b, rising=True)
+
+    factor = holds.confirmed(cutting_factor, lambda v: (Scenario(cutting_factor=v), f))
+    capped = bool(factor >= MAX_FACTOR)
+    s0 = holds.confirmed(lambda: _holding_scale(lambda sc, g: holds(sc, g, full=full), nominal, f, True),
                          lambda v: (nominal, v * f))
     sens: dict[str, float] = {}
     if sensitivity and np.isfinite(s0):
