@@ -104,7 +104,8 @@ def test_continuation_agrees_with_the_grid_reference_on_10_passes(fast_case):
 def _make(cfg, results, *args):
     env = dict(os.environ, CI="1")
     return subprocess.run(["make", "-C", str(ROOT), "all-passes", f"CONFIG={cfg}", "VENV_DEP=",
-                           f"BIN={Path(sys.executable).parent}", f"RESULTS={results}", *args],
+                           f"BIN={Path(sys.executable).parent}", f"RESULTS={results}",
+                           "OPTIMIZE_ARGS=--no-margins", *args],  # the margins are tested in test_uncertainty
                           env=env, capture_output=True, text=True, check=True)
 
 

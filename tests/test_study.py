@@ -239,7 +239,8 @@ def test_flexible_model_refused_by_stability_and_optimize(tmp_path, capsys):
 def _make(cfg, results, *args, check=True):
     env = dict(os.environ, CI="1")
     return subprocess.run(["make", "-C", str(ROOT), "-j2", "all-passes", f"CONFIG={cfg}", "VENV_DEP=",
-                           f"BIN={Path(sys.executable).parent}", f"RESULTS={results}", *args],
+                           f"BIN={Path(sys.executable).parent}", f"RESULTS={results}",
+                           "OPTIMIZE_ARGS=--no-margins", *args],  # the margins are tested in test_uncertainty
                           env=env, capture_output=True, text=True, check=check)
 
 

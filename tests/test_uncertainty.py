@@ -13,7 +13,7 @@ from clampopt.cli import main
 from clampopt.io.config import parse_config
 from clampopt.model.uncertainty import perturbed
 from clampopt.runs.optimize import optimize_options, run_optimize
-from clampopt.study.margins import answer_margins
+from clampopt.study.margins import REL_TOL, answer_margins
 from clampopt.checks.stability import PassEvaluator
 
 from .conftest import POCKET, ROOT, variant
@@ -122,6 +122,24 @@ def test_optimize_with_an_uncertainty_file_records_the_set(tmp_path, capsys):
     assert main(["report", str(tmp_path / "results" / "pocket")]) == 0
     page = (tmp_path / "results" / "pocket" / "report.html").read_text()
     assert "Margins and uncertain inputs" in page and 'data-key="pass-1-over-set">holds' in page
+
+
+@pytest.mark.slow
+def test_every_pass_of_a_range_has_its_margins_unless_told_not_to(tmp_path):
+    """Margins in every answer (issue 23): each pass of a range carries them, and an answer
+    that is its own minimum sits on its limit: the clamps cannot drop and the cutting force
+    cannot grow by more than the 1 % bracket; ``--no-margins`` leaves them out."""
+    args = ["optimize", str(POCKET), "--criterion", "liftoff-restraint", "--no-plots", "--quiet"]
+    assert main([*args, "--pass", "2-3"]) == 0
+    for k in (2, 3):
+        with h5py.File(tmp_path / "results" / "pocket" / f"pass-{k:03d}" / "optimize.h5") as f:
+            m = f["optimize/margins"]
+            assert 1.0 <= m["cutting_force_factor"][()] <= 1.0 + 2 * REL_TOL
+            assert 1.0 - 2 * REL_TOL <= m["clamp_drop_factor"][()] <= 1.0
+            assert len(m["sensitivity"][()]) == len(m["sensitivity_inputs"][()])
+    assert main([*args, "--pass", "2-3", "--no-margins"]) == 0
+    with h5py.File(tmp_path / "results" / "pocket" / "pass-003" / "optimize.h5") as f:
+        assert "margins" not in f["optimize"]
 
 
 def test_deterministic_answer_fails_over_the_set_in_stability(tmp_path, capsys, pocket_dict):

@@ -138,8 +138,9 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
     """The margins of ``clamp_forces_n`` for pass ``k`` (module docstring). Under the certified
     criterion ``active_positions`` (those that failed during the answer's search, where its
     limit is) make the sensitivities cheap: their brackets are searched on those positions
-    only (a derivative estimate, not a certificate); the two factors are bracketed with the
-    check at every position."""
+    only (a derivative estimate, not a certificate), and under a fast one with its chatter
+    check where chatter has failed during the brackets (not confirmed at every position); the
+    two factors are bracketed with the check at every position."""
     t0 = time.perf_counter()
     holds = DecidingCheck(case, k, criterion, certified, active_positions, steady_exit=True)
     f = np.asarray(clamp_forces_n, float)
@@ -164,7 +165,9 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
             sc = sensitivity_scenario(case, name)
             if sc is None:
                 continue
-            if certified and holds.active is not None:  # a derivative: on the positions that decided the search
+            if holds.active is not None or not certified:
+                # a derivative, not a certificate: on the positions that decided the search (under a
+                # fast criterion its chatter check at the positions that have failed it so far)
                 s1 = _holding_scale(holds, sc, s0 * f)
             else:
                 s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f), lambda v: (sc, v * s0 * f))  # noqa: B023
