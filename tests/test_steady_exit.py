@@ -10,7 +10,7 @@ import pytest
 
 from clampopt.checks.nonlinear import simulate_nonlinear
 from clampopt.io.config import load_config
-from clampopt.kernels.contact import series_force, series_force_near
+from clampopt.kernels.contact import series_force, series_root_near
 from clampopt.kernels.nonlinear import STEADY_MARGIN
 from clampopt.model.response import pass_setup
 from tests.conftest import ROOT
@@ -27,11 +27,11 @@ def test_warm_started_newton_finds_the_root_of_the_series_law():
         delta = lin * p_true + kappa * p_true ** (2 / 3)
         cold = series_force(delta, kappa, lin)
         for guess in (p_true * 1e-3, p_true * 0.97, p_true * 1.01, p_true * 50.0):
-            warm = series_force_near(delta, kappa, lin, guess)
+            warm = series_root_near(delta, kappa, lin, guess) ** 3
             assert abs(lin * warm + kappa * warm ** (2 / 3) - delta) <= 1e-9 * delta
             assert warm == pytest.approx(cold, rel=1e-9)
-    assert series_force_near(-1e-9, 1e-7, 1e-9, 100.0) == 0.0  # separated
-    assert series_force_near(1e-6, 1e-7, 1e-9, 0.0) == series_force(1e-6, 1e-7, 1e-9)  # cold start
+    assert series_root_near(-1e-9, 1e-7, 1e-9, 100.0) == 0.0  # separated
+    assert series_root_near(1e-6, 1e-7, 1e-9, 0.0) ** 3 == pytest.approx(series_force(1e-6, 1e-7, 1e-9), rel=1e-14)
 
 
 CASES = {  # config, pass, forces near its certified answer (docs/validation.md, docs/robustness.md)

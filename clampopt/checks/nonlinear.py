@@ -430,9 +430,10 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     first revolution after the transient in which a contact separates (the verdict is
     decided; the result then covers the revolutions computed: the search's oracle).
     ``stop_at_steady_state``: stop as soon as the periodic steady state is reached with the
-    verdict "holds" (:func:`~clampopt.kernels.nonlinear._steady`: no separation or slip since
-    the transient, min / max P changing by at most 1e-4 of the static force and contracting,
-    drift below a tenth of its tolerance, the regenerative defect decaying); the drift is then
+    verdict "holds" (:func:`~clampopt.kernels.nonlinear._steady`: no separation since the
+    transient, each contact's slip a revolution settled or dying out, min / max P changing by
+    at most 1 % of the static force and contracting, drift below a tenth of its tolerance, the
+    regenerative defect decaying; docs/model.md 7.5); the drift is then
     averaged over the revolutions after the transient, and a truncated run whose verdict is
     not "holds" is run again to full length. See the module docstring for the model."""
     p_idx, mode = _check_options(setup, position_index, clamp_model, tangential_model, damping_model)
@@ -493,7 +494,8 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                                   load_scale, constant_load, clamp_model=clamp_model,
                                   tangential_model=tangential_model, damping_model=damping_model,
                                   ramp_revolutions=ramp_revolutions, transient_revolutions=transient_revolutions,
-                                  drift_window=full_drift_window, dt_factor=dt_factor, check_convergence=check_convergence, static=static,
+                                  drift_window=full_drift_window, dt_factor=dt_factor,
+                                  check_convergence=check_convergence, static=static,
                                   steps_per_revolution=steps_per_revolution, regenerative=regenerative,
                                   stop_at_failure=stop_at_failure)
     if not check_convergence:

@@ -46,24 +46,16 @@ def _cold_root(approach_m, kappa, lin):
 
 
 @njit(cache=True)
-def series_force_near(approach_m, kappa, lin, p_guess_n):
-    """:func:`series_force` with Newton's method started at ``s = p_guess^(1/3)`` (the
-    previous time step's force; ``p_guess <= 0``: the cold start). From any ``s > 0`` one
-    Newton step of the convex increasing ``lin s^3 + kappa s^2 - delta`` lands at or above
-    the root, and the iteration decreases monotonically from there: the same root to the
-    same relative step, in 1-2 iterations instead of 5-7 when the force changes little."""
-    s = series_root_near(approach_m, kappa, lin, p_guess_n)
-    return s * s * s if kappa != 0.0 else s
-
-
-@njit(cache=True)
 def series_root_near(approach_m, kappa, lin, p_guess_n):
-    """``P^(1/3)`` of :func:`series_force_near` (a Hertz law, ``kappa > 0``; the linear law's
-    ``P`` itself), so that a caller needing both ``P`` and ``P^(-1/3)`` takes no cube root."""
+    """``s = P^(1/3)`` of a Hertz law (``kappa > 0``; 0 when ``delta <= 0``) by Newton's method
+    started at ``p_guess^(1/3)`` (the previous time step's force; ``p_guess <= 0``: the cold
+    start of :func:`series_force`). From any ``s > 0`` one Newton step of the convex
+    increasing ``lin s^3 + kappa s^2 - delta`` lands at or above the root, and the iteration
+    decreases monotonically from there: the same root to the same relative step, in 1-2
+    iterations instead of 5-7 when the force changes little. ``s`` itself is returned because
+    the tangential stiffness needs ``P^(-1/3)``: no cube root is taken for it."""
     if approach_m <= 0.0:
         return 0.0
-    if kappa == 0.0:
-        return approach_m / lin
     if lin <= 0.0 or p_guess_n <= 0.0:
         return _cold_root(approach_m, kappa, lin)
     return _newton_cube_root(approach_m, kappa, lin, np.cbrt(p_guess_n))

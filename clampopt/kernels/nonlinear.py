@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from clampopt.kernels.contact import series_normal_force_reference, series_root_near
+from clampopt.kernels.contact import series_force, series_normal_force_reference, series_root_near
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
@@ -155,7 +155,7 @@ def contact_forces(d, d_prev, cp, state, out):
             root = np.cbrt(p) if p > 0.0 else 0.0
             inel[j + 2] = dz
         elif cp.kappa[i] == 0.0:  # a linear law
-            p = series_root_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
+            p = series_force(cp.delta[i] - d[j + 2], 0.0, cp.lin[i])
             root = np.cbrt(p) if p > 0.0 else 0.0
         else:  # a Hertz law: P^(1/3) is what Newton's method solves for
             root = series_root_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
