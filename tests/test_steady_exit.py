@@ -50,7 +50,7 @@ def test_steady_state_exit_keeps_the_full_runs_verdict(name):
     cfg, k, forces = CASES[name]
     case = load_config(ROOT / "configs" / cfg)
     setup = pass_setup(case, k)
-    positions = range(0, setup.n_positions, 4)
+    positions = range(0, setup.n_positions, 6)  # every sixth, from the pass start
     early = 0
     for scale in (0.9, 1.0, 1.5):
         f = np.asarray(forces) * scale

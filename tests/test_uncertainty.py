@@ -130,15 +130,15 @@ def test_every_pass_of_a_range_has_its_margins_unless_told_not_to(tmp_path):
     that is its own minimum sits on its limit: the clamps cannot drop and the cutting force
     cannot grow by more than the 1 % bracket; ``--no-margins`` leaves them out."""
     args = ["optimize", str(POCKET), "--criterion", "liftoff-restraint", "--no-plots", "--quiet"]
-    assert main([*args, "--pass", "2-3"]) == 0
-    for k in (2, 3):
+    assert main([*args, "--pass", "1-2"]) == 0
+    for k in (1, 2):
         with h5py.File(tmp_path / "results" / "pocket" / f"pass-{k:03d}" / "optimize.h5") as f:
             m = f["optimize/margins"]
             assert 1.0 <= m["cutting_force_factor"][()] <= 1.0 + 2 * REL_TOL
             assert 1.0 - 2 * REL_TOL <= m["clamp_drop_factor"][()] <= 1.0
             assert len(m["sensitivity"][()]) == len(m["sensitivity_inputs"][()])
-    assert main([*args, "--pass", "2-3", "--no-margins"]) == 0
-    with h5py.File(tmp_path / "results" / "pocket" / "pass-003" / "optimize.h5") as f:
+    assert main([*args, "--pass", "1-2", "--no-margins"]) == 0
+    with h5py.File(tmp_path / "results" / "pocket" / "pass-002" / "optimize.h5") as f:
         assert "margins" not in f["optimize"]
 
 
