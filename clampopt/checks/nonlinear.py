@@ -477,18 +477,18 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
         NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force),
         stepping, cp, state0, p0, rg)
     n_rev_done = histories[2].shape[0]  # fewer when stopped at a failure or in the steady state
-    if n_rev_done < n_rev and stop_at_steady_state:
+    steady_stop = stop_at_steady_state and n_rev_done < n_rev
+    if steady_stop:
         drift_window = min(drift_window, max(n_rev_done - transient_revolutions - 1, 1))
-    n_rev = n_rev_done
     result = _build_result(case, setup, p_idx, fc, static, histories, clamp_model=clamp_model,
                            tangential_model=tangential_model, damping_model=damping_model, dt_s=dt,
-                           steps_per_rev=spr, revolutions=n_rev, ramp_revolutions=ramp_revolutions,
+                           steps_per_rev=spr, revolutions=n_rev_done, ramp_revolutions=ramp_revolutions,
                            transient_revolutions=transient_revolutions, drift_window=drift_window,
                            omega_max_rad_per_s=omega_max, decimate=decimate, drift_tol_m=drift_tol_m,
                            initial_residual_n=initial_residual,
                            regeneration=None if rg is None else regeneration_summary(case, rg, histories,
                                                                                      transient_revolutions))
-    if stop_at_steady_state and n_rev_done < stepping.n_steps // spr and not result.separated and not result.stable:
+    if steady_stop and not result.separated and not result.stable:
         # a steady-state exit whose verdict does not hold on what was computed: the full run decides
         return simulate_nonlinear(case, setup, position_index, fc, revolutions, steps_per_tooth_or_dt, drift_tol_m,
                                   load_scale, constant_load, clamp_model=clamp_model,
