@@ -264,17 +264,19 @@ def _spd_solver(a: sp.spmatrix, points_m=None):
 
 # ----------------------------------------------------------------------------- modes
 def modes(k_mat: sp.spmatrix, m_mat: sp.spmatrix, n_modes: int, shift_hz: float = 1.0,
-          points_m=None, tol: float = 1e-10) -> Modes:
+          points_m=None, tol: float = 1e-10, solve=None) -> Modes:
     """Lowest ``n_modes`` of K phi = w^2 M phi by shift-invert Lanczos (ARPACK eigsh).
 
     The shift sigma = -(2 pi shift_hz)^2 is negative, so K - sigma M is positive definite
     even for a free-free body (six zero modes); it is factorised once (pass the mesh's
     ``points_m`` for the faster nested-dissection ordering).  ``tol``: ARPACK Ritz tolerance;
     4 extra guard modes are computed and dropped. Returns :class:`clampopt.model.dynamics.Modes`
-    (shapes as rows, ``(n_modes, n_dof)``; no damping or participation yet).
+    (shapes as rows, ``(n_modes, n_dof)``; no damping or participation yet). ``solve``: a
+    factorisation of ``k_mat`` itself (positive definite; ``b -> k_mat^-1 b``), used with
+    sigma = 0 in place of a new one.
     """
-    sigma = -(2.0 * np.pi * shift_hz) ** 2
-    solve = _spd_solver(k_mat - sigma * m_mat, points_m)
+    sigma = 0.0 if solve is not None else -(2.0 * np.pi * shift_hz) ** 2
+    solve = solve or _spd_solver(k_mat - sigma * m_mat, points_m)
     op_inv = spla.LinearOperator(k_mat.shape, matvec=solve, dtype=float)
     n_guard = min(n_modes + 4, k_mat.shape[0] - 1)  # guard vectors help catch repeated roots
     w2, phi = spla.eigsh(k_mat, k=n_guard, M=m_mat, sigma=sigma, which="LM", OPinv=op_inv,
@@ -411,3 +413,22 @@ def workpiece_local_stiffness(k_mat: sp.spmatrix, couplings, frames,
             flex = _flexibility(s + np.diag(springs))[blk, blk]
         out[i] = 1.0 / np.einsum("ki,ij,kj->k", frames[i], flex, frames[i])
     return out
+
+
+def cutting_coupling(mesh: HexMesh, point_m) -> tuple[np.ndarray, np.ndarray, float]:
+    """Nodes (8,), trilinear weights (8,) and outside distance of a point on the mesh.
+
+    The point is projected on the nearest (axis-aligned) element: the one containing it,
+    else the closest; the weights are the shape functions at the projected point."""
+    p = np.asarray(point_m, float)
+    x = mesh.points_m[mesh.cells]  # (n_el, 8, 3)
+    lo, hi = x.min(axis=1), x.max(axis=1)
+    gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    dist = np.linalg.norm(gap, axis=1)
+    # among equally near elements (point on a shared face/edge) any will do: the
+    # interpolation is continuous across elements
+    e = int(np.argmin(dist))
+    xi = np.clip(2.0 * (p - lo[e]) / (hi[e] - lo[e]) - 1.0, -1.0, 1.0)
+    corner = np.sign(x[e] - 0.5 * (lo[e] + hi[e]))  # (8, 3) +-1 of each node
+    w = np.prod(1.0 + corner * xi, axis=1) / 8.0
+    return mesh.cells[e].copy(), w, float(dist[e])

@@ -49,6 +49,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from clampopt.fe import mesh as fe
+from clampopt.fe.mesh import cutting_coupling
 from clampopt.model.case import Case
 from clampopt.model.dynamics import Modes
 from clampopt.fe.workpiece import FlexibleWorkpiece, contact_spring_matrix, flexible_modes, flexible_workpiece
@@ -97,26 +98,6 @@ class FlexibleSteadyResponse:
     cut_displacement_m: np.ndarray  # (n_pos, n_t, 3) workpiece at the cutting point, global
     contact_displacement_m: np.ndarray  # (n_pos, n_t, n_c, 3) spring deflection d_i, local
     contact_force_n: np.ndarray  # (n_pos, n_t, n_c, 3) static + dynamic (Q_x, Q_y, P)
-
-
-# ----------------------------------------------------------------------------- coupling
-def cutting_coupling(mesh: fe.HexMesh, point_m) -> tuple[np.ndarray, np.ndarray, float]:
-    """Nodes (8,), trilinear weights (8,) and outside distance of a point on the mesh.
-
-    The point is projected on the nearest (axis-aligned) element: the one containing it,
-    else the closest; the weights are the shape functions at the projected point."""
-    p = np.asarray(point_m, float)
-    x = mesh.points_m[mesh.cells]  # (n_el, 8, 3)
-    lo, hi = x.min(axis=1), x.max(axis=1)
-    gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
-    dist = np.linalg.norm(gap, axis=1)
-    # among equally near elements (point on a shared face/edge) any will do: the
-    # interpolation is continuous across elements
-    e = int(np.argmin(dist))
-    xi = np.clip(2.0 * (p - lo[e]) / (hi[e] - lo[e]) - 1.0, -1.0, 1.0)
-    corner = np.sign(x[e] - 0.5 * (lo[e] + hi[e]))  # (8, 3) +-1 of each node
-    w = np.prod(1.0 + corner * xi, axis=1) / 8.0
-    return mesh.cells[e].copy(), w, float(dist[e])
 
 
 def _kw_inf_statics(case: Case, setup: PassSetup, clamp_forces_n) -> PassStatics:
