@@ -139,14 +139,23 @@ def test_integrate_linear_pass_matches_reference():
 # --------------------------------------------------------------------------- statics
 
 
-def energy_params(rng, n_c, capped=True) -> EnergyParams:
+def energy_params(rng, n_c, capped=True, flexible=False) -> EnergyParams:
+    """Random constants; ``flexible``: with a workpiece compliance coupling every contact (a
+    random positive semi-definite C of rank 3 n_c - 6, like a free body's, and a weight term)."""
     mu = rng.uniform(0.2, 0.5, n_c)
     mu[0] = 0.0  # a frictionless contact: -log P barrier
     cap = np.full(n_c, np.inf)
     if capped:
         cap[1] = 5e3
+    nv = 3 * n_c
+    if flexible:
+        b = rng.normal(0.0, 1.0, (nv, max(nv - 6, 1)))
+        flex, flex_lin = 1e-10 * b @ b.T / nv, rng.normal(0.0, 1e-7, nv)
+    else:
+        flex, flex_lin = np.zeros((0, 0)), np.zeros(0)
     return EnergyParams(rng.uniform(1e-8, 1e-7, n_c), rng.uniform(1e-10, 1e-9, n_c), rng.uniform(1e-7, 1e-6, n_c),
-                        rng.uniform(1e-10, 1e-9, n_c), rng.uniform(1e-10, 1e-9, n_c), mu**2, mu > 0, cap)
+                        rng.uniform(1e-10, 1e-9, n_c), rng.uniform(1e-10, 1e-9, n_c), mu**2, mu > 0, cap,
+                        flex, flex_lin)
 
 
 def interior_point(rng, e: EnergyParams) -> np.ndarray:
@@ -157,9 +166,10 @@ def interior_point(rng, e: EnergyParams) -> np.ndarray:
     return np.column_stack([r * np.cos(ang), r * np.sin(ang), p])
 
 
-def test_centring_value_and_derivatives_match_reference():
+@pytest.mark.parametrize("flexible", [False, True])
+def test_centring_value_and_derivatives_match_reference(flexible):
     rng = np.random.default_rng(5)
-    e = energy_params(rng, 5)
+    e = energy_params(rng, 5, flexible=flexible)
     grad = np.zeros(15)
     kkt = np.zeros((15 + 4, 15 + 4))
     for t in (1e-3, 1.0, 1e6):
@@ -183,10 +193,11 @@ def test_centring_value_and_derivatives_match_reference():
         assert centring_value(y, 1.0, e) == np.inf == centring_value_reference(y, 1.0, e)
 
 
-def test_barrier_solve_matches_scipy_on_a_small_problem():
+@pytest.mark.parametrize("flexible", [False, True])
+def test_barrier_solve_matches_scipy_on_a_small_problem(flexible):
     rng = np.random.default_rng(6)
     n_c = 3
-    e = energy_params(rng, n_c, capped=False)
+    e = energy_params(rng, n_c, capped=False, flexible=flexible)
     x_feas = interior_point(rng, e)
     x_feas[~e.cone, :2] = 0.0
     a = rng.normal(0.0, 1.0, (4, 3 * n_c))

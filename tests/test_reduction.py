@@ -123,3 +123,46 @@ def test_cutting_point_receptance_matches_the_full_model(pocket, work, reduced, 
         h_full = tc @ _full_solver(work, a)(tc.T.toarray().astype(complex))
         h_red = pm @ np.linalg.solve(kr * (1 + 1j * w * beta) - w**2 * reduced.mass, pm.T)
         assert np.abs(h_red - h_full).max() <= 0.01 * np.abs(h_full).max(), f_hz
+
+
+def test_flexible_statics_equal_the_linear_fe_solution(pocket, work, reduced):
+    """Minimum complementary energy with the reduced workpiece's compliance (docs/model.md 3.3)
+    against the displacement solution of the full mesh on the same springs, a second method:
+    linear contact laws (tangential springs soft enough that every locator stays in
+    compression and inside its friction cone, so the unilateral problem is the linear one),
+    clamps as prescribed normal forces with tangential springs, weight as a body load. Equal to
+    the barrier's tolerance; the rigid workpiece's statics differ by about 1 %."""
+    import dataclasses
+
+    from clampopt.model.statics import solve_static, static_problem
+
+    fx, g = pocket.fixture, pocket.gravity_m_per_s2
+    n_c, nl = fx.n_contacts, fx.n_locators
+    c_t, c_n = 1e-7, 1e-9
+    laws = dataclasses.replace(
+        fx.laws, normal_power_compliance=np.zeros(n_c), tangential_power_compliance=np.zeros(n_c),
+        normal_linear_compliance_m_per_n=np.full(n_c, c_n), tangential_linear_compliance_m_per_n=np.full((n_c, 2), c_t),
+        friction_coefficient=np.full(n_c, 5.0), workpiece_stiffness_n_per_m=np.full((n_c, 3), np.inf))
+    rigid = static_problem(fx.with_laws(laws), pass_setup(pocket, 1, spacing_m=0.1).masses[0], g)
+    c_mat, c_lin = reduced.static_compliance(fx.frames, g)
+    flexible = dataclasses.replace(rigid, workpiece_compliance_m_per_n=c_mat, workpiece_weight_displacement_m=c_lin)
+    forces = np.array([3000.0, 6000.0])
+    # the full mesh: K u = sum_i T_i^T R_i^T x_i + b, x_i = -diag(k_i) R_i T_i u (a clamp: P = F_c)
+    stiff = [np.array([1 / c_t, 1 / c_t, 1 / c_n if i < nl else 0.0]) for i in range(n_c)]
+    a = work.stiffness.copy()
+    rhs = np.zeros(work.n_dof)
+    rhs[2::3] = -g
+    rhs = work.mass @ rhs
+    for i, (t, r) in enumerate(zip(work.couplings, fx.frames)):
+        a = a + t.T @ sp.csr_matrix(r.T @ np.diag(stiff[i]) @ r) @ t
+        if i >= nl:
+            rhs += t.T @ (r.T @ np.array([0.0, 0.0, forces[i - nl]]))
+    u = _full_solver(work, a)(rhs)
+    x_fe = np.array([-stiff[i] * (r @ (t @ u)) for i, (t, r) in enumerate(zip(work.couplings, fx.frames))])
+    x_fe[nl:, 2] = forces
+    assert x_fe[:nl, 2].min() > 100.0  # every locator in compression: the linear problem is the unilateral one
+    x_flex = solve_static(flexible, forces).forces
+    x_rigid = solve_static(rigid, forces).forces
+    scale = np.abs(x_fe).max()
+    assert np.abs(x_flex - x_fe).max() <= 1e-7 * scale
+    assert np.abs(x_rigid - x_fe).max() >= 1e-3 * scale  # the workpiece's compliance matters

@@ -124,6 +124,32 @@ class ReducedWorkpiece:
             out[3 * i:3 * i + 3, 3:] = -_skew(arm)  # theta x arm
         return out
 
+    def static_compliance(self, frames, gravity_m_per_s2: float) -> tuple[np.ndarray, np.ndarray]:
+        """The workpiece's compliance between the contacts in their local frames, ``C`` (3 n_c,
+        3 n_c), m/N, and the coupling of the contact forces to its weight, ``c`` (3 n_c,), m:
+        its complementary energy under local contact forces ``x`` (on the workpiece) and its
+        weight is ``x^T C x / 2 + c^T x`` + const (docs/model.md 3.3).
+
+        The load ``F = T^T g + b`` (contact forces ``g`` global, weight ``b``) is in equilibrium,
+        so ``F^T K^+ F / 2`` is the same for every generalised inverse; in Craig-Bampton
+        coordinates ``K = diag(S, Lambda)`` exactly, and with ``S^+`` the pseudo-inverse of the
+        condensed stiffness ``S`` (null space: the rigid-body motions of the contacts),
+        ``C = R S^+ R^T`` and ``c = R S^+ Psi^T b`` (``R``: the contacts' frame rotations)."""
+        nb = self.n_boundary
+        s = self.stiffness[:nb, :nb]
+        rig = self.rigid_body_coordinates(np.zeros(3))
+        basis, _ = np.linalg.qr(rig[:nb])  # the contacts' rigid-body motions, orthonormal
+        scale = float(np.abs(np.diag(s)).max())
+        # S + scale B B^T is regular; on the complement of B its inverse is S^+
+        proj = np.eye(nb) - basis @ basis.T
+        s_plus = proj @ np.linalg.inv(s + scale * basis @ basis.T) @ proj
+        rot = np.zeros((nb, nb))
+        for i, r in enumerate(np.asarray(frames, float)):
+            rot[3 * i:3 * i + 3, 3 * i:3 * i + 3] = r
+        weight = (self.mass @ rig[:, 2])[:nb] * -float(gravity_m_per_s2)  # Psi^T b
+        c_mat = rot @ s_plus @ rot.T
+        return 0.5 * (c_mat + c_mat.T), rot @ (s_plus @ weight)
+
     @property
     def _contact_points_m(self) -> np.ndarray:
         return self._points  # set by reduce_workpiece (the coupled centres of the patches)

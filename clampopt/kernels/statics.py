@@ -3,7 +3,9 @@ Section 3, paper eqs. (16)-(21); Boyd & Vandenberghe, Convex Optimization, Alg. 
 
 The centring objective is ``t Pi_c(x) + phi(x)`` with the complementary energy (16) of the
 series contact springs, ``Pi_c = sum_i 3/5 kappa_i P_i^(5/3) + c_n,i P_i^2 / 2 +
-sum_j Q_ji^2 (c0_i P_i^(-1/3) + c_j,i) / 2``, and the barrier ``phi`` of the friction cones
+sum_j Q_ji^2 (c0_i P_i^(-1/3) + c_j,i) / 2``, plus, for a flexible workpiece, its own
+complementary energy ``x^T C x / 2 + c^T x`` (docs/model.md 3.3; ``C`` couples the contacts,
+so the Hessian is full there), and the barrier ``phi`` of the friction cones
 (19) (``-log(mu^2 P^2 - |Q|^2)``, or ``-log P`` (20) without friction) and of the yield
 limit (21) (``-log(P_y - P)`` where enforced).
 """
@@ -27,6 +29,8 @@ class EnergyParams(NamedTuple):
     mu2: np.ndarray  # squared friction coefficient
     cone: np.ndarray  # bool: the contact has a friction cone (mu > 0)
     cap: np.ndarray  # yield force P_y where enforced, inf elsewhere
+    flex: np.ndarray  # (3 n_c, 3 n_c) workpiece compliance between contacts, local frames, m/N ((0, 0): rigid)
+    flex_lin: np.ndarray  # (3 n_c,) its coupling to the weight, m ((0,): rigid)
 
 
 class BarrierSchedule(NamedTuple):
@@ -63,6 +67,10 @@ def centring_value(x, t, e):
             if p >= e.cap[i]:
                 return np.inf
             phi -= np.log(e.cap[i] - p)
+    nv = e.flex.shape[0]
+    if nv:
+        xf = x.ravel()
+        f += 0.5 * (xf @ (e.flex @ xf)) + e.flex_lin @ xf
     return t * f + phi
 
 
@@ -114,6 +122,17 @@ def centring_derivatives(x, t, e, grad, kkt):
         kkt[j, j + 1] = kkt[j + 1, j] = h01
         kkt[j, j + 2] = kkt[j + 2, j] = h02
         kkt[j + 1, j + 2] = kkt[j + 2, j + 1] = h12
+    nv = e.flex.shape[0]
+    if nv:  # the workpiece's compliance: full coupling between the contacts
+        xf = x.ravel()
+        g_flex = e.flex @ xf + e.flex_lin
+        for a in range(nv):
+            grad[a] += t * g_flex[a]
+            for b in range(nv):
+                if a // 3 == b // 3:
+                    kkt[a, b] += t * e.flex[a, b]
+                else:
+                    kkt[a, b] = t * e.flex[a, b]
 
 
 @njit(cache=True)
@@ -223,12 +242,21 @@ def centring_value_reference(x, t, e: EnergyParams) -> float:
     if np.any(p[capped] >= e.cap[capped]):
         return np.inf
     phi = -np.sum(np.log(sv[e.cone])) - np.sum(np.log(p[~e.cone])) - np.sum(np.log(e.cap[capped] - p[capped]))
-    return float(t * f + phi)
+    return float(t * (f + _flex_energy(x, e)) + phi)
+
+
+def _flex_energy(x, e: EnergyParams) -> float:
+    """The flexible workpiece's complementary energy ``x^T C x / 2 + c^T x`` (0 when rigid)."""
+    if not e.flex.shape[0]:
+        return 0.0
+    xf = np.asarray(x, float).ravel()
+    return float(0.5 * xf @ e.flex @ xf + e.flex_lin @ xf)
 
 
 def centring_derivatives_reference(x, t, e: EnergyParams):
     """Numpy reference of :func:`centring_derivatives`: (gradient (3 n_c,), Hessian
-    (3 n_c, 3 n_c)), block-diagonal, written as the sum of the energy's and the barrier's."""
+    (3 n_c, 3 n_c)), block-diagonal (full with a flexible workpiece's compliance), written as the
+    sum of the energy's and the barrier's."""
     x = np.asarray(x, float)
     n = x.shape[0]
     qx, qy, p = x[:, 0], x[:, 1], x[:, 2]
@@ -267,7 +295,11 @@ def centring_derivatives_reference(x, t, e: EnergyParams):
     hess = np.zeros((3 * n, 3 * n))
     for i in range(n):
         hess[3 * i:3 * i + 3, 3 * i:3 * i + 3] = h[i]
-    return g.ravel(), hess
+    g = g.ravel()
+    if e.flex.shape[0]:  # the workpiece's compliance (full)
+        g = g + t * (e.flex @ x.ravel() + e.flex_lin)
+        hess = hess + t * e.flex
+    return g, hess
 
 
 def energy_reference(x, e: EnergyParams) -> float:
@@ -276,4 +308,4 @@ def energy_reference(x, e: EnergyParams) -> float:
     qx, qy, p = x[:, 0], x[:, 1], x[:, 2]
     p13 = np.cbrt(np.maximum(p, 1e-300))
     return float(np.sum(0.6 * e.kappa * p * p13 * p13 + 0.5 * e.cn * p * p
-                        + 0.5 * (qx * qx * (e.c0 / p13 + e.c1x) + qy * qy * (e.c0 / p13 + e.c1y))))
+                        + 0.5 * (qx * qx * (e.c0 / p13 + e.c1x) + qy * qy * (e.c0 / p13 + e.c1y))) + _flex_energy(x, e))

@@ -56,6 +56,11 @@ class StaticProblem:
     enforce_yield: bool
     names: tuple[str, ...]
     cache: dict = field(default_factory=dict, compare=False, repr=False)  # clamp-force independent arrays
+    #: a flexible workpiece (docs/model.md 3.3): its compliance between the contacts, local frames
+    #: (3 n_c, 3 n_c), m/N, and the coupling of the contact forces to its weight (3 n_c,), m;
+    #: None: rigid
+    workpiece_compliance_m_per_n: np.ndarray | None = field(default=None, compare=False, repr=False)
+    workpiece_weight_displacement_m: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def n_contacts(self) -> int:
@@ -108,7 +113,7 @@ class StaticSolution:
 
     @cached_property
     def complementary_energy_j(self) -> float:
-        return energy(self.problem.laws, self.forces)
+        return energy(self.problem.laws, self.forces) + workpiece_energy(self.problem, self.forces)
 
     @cached_property
     def yield_utilization(self) -> np.ndarray:
@@ -143,8 +148,18 @@ def zero_preload(sol: StaticSolution, n_locators: int) -> np.ndarray:
 
 
 def energy(laws: ContactLaws, x: np.ndarray) -> float:
-    """Total complementary energy Pi_c, eq. (16) with the series springs of Section 2."""
+    """Total complementary energy Pi_c of the contact springs, eq. (16) with the series springs
+    of Section 2."""
     return float(np.sum(laws.complementary_energy_j(x)))
+
+
+def workpiece_energy(problem: StaticProblem, x: np.ndarray) -> float:
+    """A flexible workpiece's own complementary energy ``x^T C x / 2 + c^T x`` up to a constant
+    (docs/model.md 3.3; 0 for the rigid one)."""
+    if problem.workpiece_compliance_m_per_n is None:
+        return 0.0
+    xf = np.asarray(x, float).ravel()
+    return float(0.5 * xf @ problem.workpiece_compliance_m_per_n @ xf + problem.workpiece_weight_displacement_m @ xf)
 
 
 # --------------------------------------------------------------------------- barrier
@@ -327,7 +342,7 @@ def solve_static(
     params = EnergyParams(laws.normal_power_compliance, laws.normal_linear_compliance_m_per_n,
                           laws.tangential_power_compliance,
                           np.ascontiguousarray(c1[:, 0]), np.ascontiguousarray(c1[:, 1]),
-                          laws.friction_coefficient**2, cone, cap)
+                          laws.friction_coefficient**2, cone, cap, *_flexible_terms(problem))
     x, steps, t, central, status = call_barrier_solve(
         x, a, b, params, BarrierSchedule(t, t_final, warm_ratio, T_FACTOR, max_newton))
     if status != 0:  # a second start: the phase-I point, with more Newton steps
@@ -339,6 +354,14 @@ def solve_static(
     if status != 0:
         raise RuntimeError("static solve did not converge (Newton step limit); please report this case")
     return _solution(problem, fc, x, steps, theta / t, central)
+
+
+def _flexible_terms(problem: StaticProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's ``flex``, ``flex_lin`` (empty for a rigid workpiece)."""
+    if problem.workpiece_compliance_m_per_n is None:
+        return np.zeros((0, 0)), np.zeros(0)
+    return (np.ascontiguousarray(problem.workpiece_compliance_m_per_n, float),
+            np.ascontiguousarray(problem.workpiece_weight_displacement_m, float))
 
 
 def _solution(problem: StaticProblem, fc, x, steps, gap, central=None) -> StaticSolution:
