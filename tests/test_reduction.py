@@ -107,7 +107,7 @@ def test_cutting_point_receptance_matches_the_full_model(pocket, work, reduced, 
     workpiece's 'FRF at the cutting point' of the chatter check): within 1 % of its largest
     entry at each frequency up to half the highest mode the reduction retains (above it the
     truncated modes' dynamics are missing; the decision asks for modes well above the
-    frequencies the cut excites, docs/model.md 4.4)."""
+    frequencies the cut excites, docs/model.md 4.5)."""
     frames = pocket.fixture.frames
     p = cut_points[1]
     tc = point_coupling(work.mesh, p)
@@ -126,7 +126,7 @@ def test_cutting_point_receptance_matches_the_full_model(pocket, work, reduced, 
 
 
 def test_flexible_statics_equal_the_linear_fe_solution(pocket, work, reduced):
-    """Minimum complementary energy with the reduced workpiece's compliance (docs/model.md 3.3)
+    """Minimum complementary energy with the reduced workpiece's compliance (docs/model.md 3.5)
     against the displacement solution of the full mesh on the same springs, a second method:
     linear contact laws (tangential springs soft enough that every locator stays in
     compression and inside its friction cone, so the unilateral problem is the linear one),

@@ -226,14 +226,21 @@ def test_climb_and_conventional_read_as_down_and_up():
         assert parse_config(yaml.safe_dump(d), "x.yaml").cutting.down_milling is down
 
 
-def test_flexible_model_refused_by_stability_and_optimize(tmp_path, capsys):
+def test_flexible_model_refuses_what_the_arbiter_decides(tmp_path, capsys):
+    """The flexible workpiece decides the fast criteria; the certified criterion, --verify and
+    an uncertainty set (the arbiter's and the scenarios' rigid body) are refused, exit 2,
+    naming the setting, before any work."""
     d = yaml.safe_load(POCKET.read_text())
     d["workpiece"]["model"] = "flexible"
     cfg = write(tmp_path, d, "flex")
-    for cmd in (["stability", str(cfg), "--criterion", "paper"], ["optimize", str(cfg)]):
-        assert main(cmd + ["--no-plots"]) == 2
+    unc = tmp_path / "unc.yaml"
+    unc.write_text("uncertainty:\n  friction_coefficient: [0.25, 0.35]\n")
+    for cmd in (["stability", str(cfg)], ["optimize", str(cfg)],
+                ["optimize", str(cfg), "--criterion", "paper", "--verify"],
+                ["stability", str(cfg), "--criterion", "paper", "--uncertainty", str(unc)]):
+        assert main(cmd + ["--no-plots"]) == 2, cmd
         err = capsys.readouterr().err
-        assert "workpiece.model = 'flexible'" in err and "rigid workpiece only" in err
+        assert "workpiece.model = 'flexible'" in err and "not available on the flexible workpiece" in err, err
 
 
 def _make(cfg, results, *args, check=True):

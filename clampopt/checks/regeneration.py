@@ -63,7 +63,7 @@ def regen_system(case, setup, position_index: int, steps_per_rev: int, dt_s: flo
     its engagement, pass frame and cutting point, the spindle–tool modes of the
     configuration, the delay of one tooth period (``steps_per_rev`` must be a multiple of
     the flutes). ``load_scale`` scales the cut's axial slices (a deeper cut)."""
-    from clampopt.model.response import point_map, position_frame
+    from clampopt.model.response import position_frame
 
     p = int(position_index)
     cut = case.cutting
@@ -73,8 +73,7 @@ def regen_system(case, setup, position_index: int, steps_per_rev: int, dt_s: flo
     tool = tool_params(cut, engagement=setup.engagement[p])
     tool = tool._replace(dz_m=np.ascontiguousarray(tool.dz_m * float(load_scale)))
     frame = position_frame(case, setup, p)
-    arm = setup.tool_position_m[p] - setup.masses[p].center_of_mass_m
-    to_pass = frame @ point_map(arm)  # (3, 6): q -> workpiece displacement at the cut, pass frame
+    to_pass = frame @ setup.cut_point_map(p)  # (3, n_q): q -> workpiece displacement at the cut, pass frame
     axes = {"x": 0, "y": 1, "z": 2}
     dirs, a_t, b_t, k_t = [], [], [], []
     for ax in case.spindle:

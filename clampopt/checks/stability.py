@@ -36,9 +36,9 @@ import numpy as np
 from clampopt.checks.criteria import Checks, Criterion, get_criterion
 from clampopt.checks.restraint import fixture_restraint_set, load_factor
 from clampopt.model.case import Case
-from clampopt.model.response import (PassSetup, PassStatics, harmonic_response, pass_dynamics, pass_setup, skew,
-                                     static_along_pass)
+from clampopt.model.response import PassSetup, PassStatics, harmonic_response, pass_dynamics, skew, static_along_pass
 from clampopt.model.statics import StaticInfeasibleError
+from clampopt.model.workpiece_models import decision_setup
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -81,8 +81,8 @@ def _restraint_instants(setup: PassSetup, acc, instants):
     """Machining wrench about the origin (n_pos, n_i, 6): cutting force at the cutting point
     plus the inertial load -M q'' (at the centre of mass)."""
     com = np.array([m.center_of_mass_m for m in setup.masses])  # (n_pos, 3)
-    gen = setup.generalized_force[:, instants]  # about the CoM
-    inertial = -np.einsum("pij,ptj->pti", setup.mass_matrix, acc)
+    gen = setup.rigid_wrench(setup.generalized_force[:, instants])  # about the CoM
+    inertial = -np.einsum("pij,ptj->pti", setup.rigid_mass(), acc)
     w = gen + inertial
     force = w[..., :3]
     moment = w[..., 3:] + np.cross(com[:, None, :], force)
@@ -142,7 +142,7 @@ class PassEvaluator:
         self.quasi_static = quasi_static
         # contact_yield: enforce is a constraint of the criterion (P / P_y <= 1, ranked by its
         # excess), not of the statics: the evaluator solves the compatible statics uncapped
-        self.setup = setup or pass_setup(uncapped(case), pass_index)
+        self.setup = setup or decision_setup(uncapped(case), pass_index)
         s = self.setup
         n_t = len(s.time_s)
         periodic = s.harmonic_index.size > 1 and np.all(s.harmonic_index % case.cutting.flutes == 0)
@@ -159,8 +159,10 @@ class PassEvaluator:
         com = np.array([m.center_of_mass_m for m in s.masses])
         g = np.stack([pr.gravity_wrench for pr in s.problems])  # about the CoM: pure force
         self._gravity = np.concatenate([g[:, :3], np.cross(com, g[:, :3])], axis=1)[:, None, :]  # (n_pos,1,6)
-        self._cut_origin = _restraint_instants(s, np.zeros((s.n_positions, len(self.instants), 6)), self.instants)
-        self._mass_t = s.mass_matrix.transpose(0, 2, 1)
+        n_q = s.mass_matrix.shape[-1]  # 6 for the rigid body, r for the reduced FE workpiece
+        self._cut_origin = _restraint_instants(s, np.zeros((s.n_positions, len(self.instants), n_q)), self.instants)
+        self._mass_t = s.rigid_mass().transpose(0, 2, 1)  # (n_pos, n_q, 6): inertial wrench per q''
+        self._force_wrench_harmonics = s.rigid_wrench(s.force_harmonics)  # (n_pos, n_h, 6)
         # wrench about the CoM -> about the origin: [F ; M + r_G x F] (row-vector form)
         to_origin = np.tile(np.eye(6), (s.n_positions, 1, 1))
         to_origin[:, :3, 3:] = skew(com).transpose(0, 2, 1)
@@ -209,7 +211,7 @@ class PassEvaluator:
     def _slip(self, r: _Response) -> _Slip:
         """Local slip, eq. (23b), force form: ``|Q(t)| <= mu P(t)`` with ``P(t)`` from the
         nonlinear normal law at the approach ``delta_z - d_z(t)`` and ``Q(t) = Q - k_t d_t(t)``."""
-        laws, st, d = self.case.fixture.laws, r.statics, r.contact_displacement_m
+        laws, st, d = self.setup.problems[0].laws, r.statics, r.contact_displacement_m
         p_t = laws.normal_force_n(st.normal_approach_m[:, None, :] - d[..., 2])
         q_t = st.tangential_force_n[:, None] - st.stiffness_n_per_m[:, None, :, :2] * d[..., :2]
         qn = np.linalg.norm(q_t, axis=-1)
@@ -226,7 +228,7 @@ class PassEvaluator:
         inertial = -np.matmul(r.acceleration, self._mass_t)  # -M q'' about the CoM
         w_m = self._cut_origin + np.matmul(inertial, self._to_origin)
         # Fourier coefficients of the machining load (about the origin) for the bound
-        w_h = s.force_harmonics + self._omega2[None, :, None] * np.matmul(r.harmonics, self._mass_t)
+        w_h = self._force_wrench_harmonics + self._omega2[None, :, None] * np.matmul(r.harmonics, self._mass_t)
         w_h = np.matmul(w_h, self._to_origin)
         return load_factor(self.restraint, fc, self._gravity[:, 0], w_m, fx.min_locator_force_n, harmonics=w_h)
 

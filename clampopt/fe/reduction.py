@@ -1,4 +1,4 @@
-"""Component-mode reduction of the FE workpiece for the decision (docs/model.md Section 4.4).
+"""Component-mode reduction of the FE workpiece for the decision (docs/model.md Section 4.5).
 
 The contact springs change with every candidate's clamp forces (Hertz stiffness grows with
 the preload), so the decision needs the workpiece's dynamics at many contact stiffnesses; a
@@ -27,14 +27,14 @@ coordinates kept physical, in the Craig-Bampton form
 ``u = A^-1 f - A^-1 T^T (...)^-1 T A^-1 f``, inside ``span(A^-1 T^T, A^-1 T_cut^T)`` =
 ``span(Psi, ...)``; the Galerkin (energy-norm best) solution in a subspace that holds the exact
 one is the exact one. The dynamics converge with ``n_modes`` (tests/test_reduction.py,
-docs/model.md 4.4). ``K_r = V^T K V`` is block diagonal, ``[S, 0; 0, diag(w_i^2)]`` with ``S``
+docs/model.md 4.5). ``K_r = V^T K V`` is block diagonal, ``[S, 0; 0, diag(w_i^2)]`` with ``S``
 the condensed (Guyan) stiffness (``K Psi = T^T (G - k_a I)``, ``T Phi_i = 0``); ``M_r = V^T M V``
 is full.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -64,6 +64,8 @@ class ReducedWorkpiece:
     retained_modes: int  # modes of the workpiece on the auxiliary springs in the span
     cut_vectors: int  # directions the cutting-point enrichment added
     highest_retained_hz: float  # frequency of the highest of the retained modes
+    contact_points_m: np.ndarray  # (n_c, 3) the coupled centre of each contact's patch (T x)
+    density_kg_per_m3: float  # of the mass matrix
 
     @property
     def n_boundary(self) -> int:
@@ -118,7 +120,7 @@ class ReducedWorkpiece:
         (exact: module docstring)."""
         out = np.zeros((self.size, 6))
         c = np.asarray(about_m, float)
-        for i, x in enumerate(self._contact_points_m):
+        for i, x in enumerate(self.contact_points_m):
             arm = x - c
             out[3 * i:3 * i + 3, :3] = np.eye(3)
             out[3 * i:3 * i + 3, 3:] = -_skew(arm)  # theta x arm
@@ -128,7 +130,7 @@ class ReducedWorkpiece:
         """The workpiece's compliance between the contacts in their local frames, ``C`` (3 n_c,
         3 n_c), m/N, and the coupling of the contact forces to its weight, ``c`` (3 n_c,), m:
         its complementary energy under local contact forces ``x`` (on the workpiece) and its
-        weight is ``x^T C x / 2 + c^T x`` + const (docs/model.md 3.3).
+        weight is ``x^T C x / 2 + c^T x`` + const (docs/model.md 3.5).
 
         The load ``F = T^T g + b`` (contact forces ``g`` global, weight ``b``) is in equilibrium,
         so ``F^T K^+ F / 2`` is the same for every generalised inverse; in Craig-Bampton
@@ -150,9 +152,16 @@ class ReducedWorkpiece:
         c_mat = rot @ s_plus @ rot.T
         return 0.5 * (c_mat + c_mat.T), rot @ (s_plus @ weight)
 
-    @property
-    def _contact_points_m(self) -> np.ndarray:
-        return self._points  # set by reduce_workpiece (the coupled centres of the patches)
+    def with_density(self, density_kg_per_m3: float) -> "ReducedWorkpiece":
+        """The same reduction for another density: ``K`` is unchanged and ``M`` scales, so the
+        constraint modes, the interior candidates' span and hence the basis are the same; the
+        reduced mass scales and the interior frequencies go with ``1/sqrt(density)``."""
+        f = float(density_kg_per_m3) / self.density_kg_per_m3
+        if f == 1.0:
+            return self
+        return replace(self, mass=self.mass * f, interior_frequencies_hz=self.interior_frequencies_hz / np.sqrt(f),
+                       highest_retained_hz=self.highest_retained_hz / np.sqrt(f),
+                       density_kg_per_m3=float(density_kg_per_m3))
 
 
 def _skew(v) -> np.ndarray:
@@ -219,10 +228,9 @@ def reduce_workpiece(work, n_modes: int, cut_points_m=(), tol: float = ORTHOGONA
     v = np.hstack([psi, phi])
     kr = v.T @ (k_mat @ v)
     mr = v.T @ (m_mat @ v)
-    red = ReducedWorkpiece(mesh, v, 0.5 * (kr + kr.T), 0.5 * (mr + mr.T), n_b // 3,
-                           np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), n_modes,
-                           phi.shape[1] - modal_part.shape[1],
-                           float(near_fixed.frequencies_hz[-1]) if n_modes else 0.0)
     centres = (t @ mesh.points_m.reshape(-1)).reshape(-1, 3)  # T x: the patch's weighted centre
-    object.__setattr__(red, "_points", centres)
-    return red
+    return ReducedWorkpiece(mesh, v, 0.5 * (kr + kr.T), 0.5 * (mr + mr.T), n_b // 3,
+                            np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), n_modes,
+                            phi.shape[1] - modal_part.shape[1],
+                            float(near_fixed.frequencies_hz[-1]) if n_modes else 0.0, centres,
+                            float(work.density_kg_per_m3))

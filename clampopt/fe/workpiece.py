@@ -33,6 +33,7 @@ class FlexibleWorkpiece:
     couplings: tuple  # (3, n_dof) per contact, u_c = T u (global components)
     element_size_m: float
     patch_half_size_m: float
+    density_kg_per_m3: float = float("nan")  # of the mass matrix
 
     @property
     def n_dof(self) -> int:
@@ -80,7 +81,7 @@ def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None
     for p, n in zip(case.fixture.positions_m, case.fixture.normals):
         nodes, weights = fe.patch_coupling(mesh, p, n, half)
         couplings.append(fe.coupling_matrix(mesh.n_dof, nodes, weights))
-    return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half)
+    return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half, float(mat.density_kg_per_m3))
 
 
 def contact_spring_matrix(work: FlexibleWorkpiece, frames: np.ndarray, contact_stiffness_n_per_m) -> sp.csr_matrix:

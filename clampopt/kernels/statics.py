@@ -4,7 +4,7 @@ Section 3, paper eqs. (16)-(21); Boyd & Vandenberghe, Convex Optimization, Alg. 
 The centring objective is ``t Pi_c(x) + phi(x)`` with the complementary energy (16) of the
 series contact springs, ``Pi_c = sum_i 3/5 kappa_i P_i^(5/3) + c_n,i P_i^2 / 2 +
 sum_j Q_ji^2 (c0_i P_i^(-1/3) + c_j,i) / 2``, plus, for a flexible workpiece, its own
-complementary energy ``x^T C x / 2 + c^T x`` (docs/model.md 3.3; ``C`` couples the contacts,
+complementary energy ``x^T C x / 2 + c^T x`` (docs/model.md 3.5; ``C`` couples the contacts,
 so the Hessian is full there), and the barrier ``phi`` of the friction cones
 (19) (``-log(mu^2 P^2 - |Q|^2)``, or ``-log P`` (20) without friction) and of the yield
 limit (21) (``-log(P_y - P)`` where enforced).

@@ -71,10 +71,44 @@ class PassSetup:
     frames: np.ndarray | None = None  # (n_pos, 3, 3) pass frame rows x_p, y_p, z_p at every position
     engagement: tuple = ()  # clampopt.toolpath.source.Engagement per position
     static_knots: np.ndarray | None = None  # positions solved exactly by static_along_pass (default: ends)
+    # a flexible workpiece (clampopt.fe.decision): q are its reduced coordinates (r of them), the
+    # arrays above are (n_pos, r, r), (n_pos, r, 3 n_c), (n_pos, n_t, r), (n_pos, n_h, r)
+    stiffness_matrix: np.ndarray | None = None  # (r, r) the workpiece's own stiffness (None: rigid body)
+    rigid_coordinates: np.ndarray | None = None  # (n_pos, r, 6) rigid-body motions about each CoM
+    cut_maps: np.ndarray | None = None  # (n_pos, 3, r) workpiece displacement at the cutting point
+    workpiece: object | None = None  # clampopt.fe.reduction.ReducedWorkpiece
 
     @property
     def n_positions(self) -> int:
         return len(self.fronts_m)
+
+    @property
+    def flexible(self) -> bool:
+        return self.stiffness_matrix is not None
+
+    def cut_point_map(self, position_index: int) -> np.ndarray:
+        """(3, n_q): the workpiece's displacement (global) at the cutting point of a position per
+        generalised coordinate; its transpose maps a force there to the generalised force."""
+        p = int(position_index)
+        if self.cut_maps is not None:
+            return self.cut_maps[p]
+        return point_map(self.tool_position_m[p] - self.masses[p].center_of_mass_m)
+
+    def rigid_mass(self) -> np.ndarray:
+        """(n_pos, 6, n_q): ``R^T M``, the inertial wrench about the centre of mass per unit
+        generalised acceleration (the mass matrix itself for the rigid body)."""
+        if self.rigid_coordinates is None:
+            return self.mass_matrix
+        return np.matmul(self.rigid_coordinates.transpose(0, 2, 1), self.mass_matrix)
+
+    def rigid_wrench(self, generalized: np.ndarray) -> np.ndarray:
+        """A generalised force (n_pos, ..., n_q) as the wrench about the centre of mass
+        (n_pos, ..., 6): ``R^T Q`` (itself for the rigid body)."""
+        if self.rigid_coordinates is None:
+            return generalized
+        shape = generalized.shape
+        flat = generalized.reshape(shape[0], -1, shape[-1])
+        return np.matmul(flat, self.rigid_coordinates).reshape(shape[:-1] + (6,))
 
 
 def position_frame(case: Case, setup: PassSetup, position_index: int) -> np.ndarray:
@@ -219,11 +253,14 @@ class PassDynamics:
 
 
 def pass_dynamics(case: Case, setup: PassSetup, clamp_forces_n, statics: PassStatics | None = None) -> PassDynamics:
-    """M, K, C at every sampled position, K from the contact springs at the static preloads."""
+    """M, K, C at every sampled position, K from the contact springs at the static preloads (plus,
+    for a flexible workpiece, its own stiffness)."""
     statics = statics if statics is not None else static_along_pass(setup, clamp_forces_n)
     k = statics.stiffness_n_per_m
     n_pos = k.shape[0]
     kk = np.matmul(setup.wrench * k.reshape(n_pos, 1, -1), setup.wrench.transpose(0, 2, 1))
+    if setup.stiffness_matrix is not None:  # a flexible workpiece: its own stiffness too
+        kk = kk + setup.stiffness_matrix
     c = case.damping.alpha_per_s * setup.mass_matrix + case.damping.beta_s * kk
     return PassDynamics(statics, k, kk, c, case.damping.alpha_per_s, case.damping.beta_s)
 

@@ -56,7 +56,7 @@ class StaticProblem:
     enforce_yield: bool
     names: tuple[str, ...]
     cache: dict = field(default_factory=dict, compare=False, repr=False)  # clamp-force independent arrays
-    #: a flexible workpiece (docs/model.md 3.3): its compliance between the contacts, local frames
+    #: a flexible workpiece (docs/model.md 3.5): its compliance between the contacts, local frames
     #: (3 n_c, 3 n_c), m/N, and the coupling of the contact forces to its weight (3 n_c,), m;
     #: None: rigid
     workpiece_compliance_m_per_n: np.ndarray | None = field(default=None, compare=False, repr=False)
@@ -155,7 +155,7 @@ def energy(laws: ContactLaws, x: np.ndarray) -> float:
 
 def workpiece_energy(problem: StaticProblem, x: np.ndarray) -> float:
     """A flexible workpiece's own complementary energy ``x^T C x / 2 + c^T x`` up to a constant
-    (docs/model.md 3.3; 0 for the rigid one)."""
+    (docs/model.md 3.5; 0 for the rigid one)."""
     if problem.workpiece_compliance_m_per_n is None:
         return 0.0
     xf = np.asarray(x, float).ravel()

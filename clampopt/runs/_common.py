@@ -61,15 +61,31 @@ def workpiece_model(case: Case, model: str | None) -> str:
     return name
 
 
-def require_rigid(case: Case, command: str) -> None:
-    """``stability`` and ``optimize`` evaluate the rigid workpiece (docs/model.md Sections 4 and
-    7); a configuration asking for the flexible one is refused rather than silently answered
-    with the rigid result (:class:`OptionError` naming ``workpiece.model``)."""
-    if case.workpiece_model != "rigid":
+def require_model(case: Case, command: str, criterion: str | None = None, nonlinear: bool = False) -> None:
+    """Refuse what the workpiece model cannot decide rather than answer it silently with another
+    model (:class:`OptionError` naming the setting). The flexible workpiece (docs/model.md 4.5)
+    decides the fast criteria and chatter; the nonlinear arbiter (the certified criterion,
+    ``--verify``, ``--refine nonlinear``) integrates the rigid body only, and the robust
+    certificate's scenarios are rigid-body cases."""
+    from clampopt.registry import CRITERIA, WORKPIECE_MODELS
+
+    model = WORKPIECE_MODELS.get(case.workpiece_model)
+    if getattr(model, "arbiter", True):
+        return
+    certified = criterion is not None and getattr(CRITERIA.get(criterion), "certified", False)
+    what = (f"the {criterion} criterion (certified by the nonlinear arbiter)" if certified
+            else "the nonlinear check (--verify / --refine nonlinear)" if nonlinear else None)
+    if what:
         raise OptionError(
-            f"workpiece.model = {case.workpiece_model!r}: `{command}` evaluates the rigid workpiece only (the "
-            "flexible model is in `modal --model flexible` and `simulate --model flexible`); set workpiece.model: "
-            "rigid to run it, knowing the rigid result is what you get")
+            f"workpiece.model = {case.workpiece_model!r}: `{command}` with {what} is not available on the flexible "
+            "workpiece: the arbiter integrates the rigid body. The flexible workpiece decides the fast criteria "
+            "and chatter: use --criterion liftoff-restraint or paper (or set analysis.criterion), or set "
+            "workpiece.model: rigid for the certified answer of the rigid body")
+    if case.uncertainty is not None:
+        raise OptionError(
+            f"workpiece.model = {case.workpiece_model!r}: `{command}` over an uncertainty set is not available on "
+            "the flexible workpiece (its scenarios are rigid-body cases); remove the uncertainty section or "
+            "--uncertainty, or set workpiece.model: rigid")
 
 
 def plot_base(path: str | Path, default_name: str) -> Path:

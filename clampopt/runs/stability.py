@@ -14,7 +14,7 @@ from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base, plot_path,
-                                   require_rigid, resolve_pass, verdict_text)
+                                   require_model, resolve_pass, verdict_text)
 
 
 
@@ -100,10 +100,10 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     configuration's) under ``criterion`` (a :data:`clampopt.registry.CRITERIA` name or alias;
     default: the configuration's). ``quasi_static``: the static response to the instantaneous
     force (no inertia). Raises ``StaticInfeasibleError`` when the clamps cannot hold."""
-    require_rigid(case, "stability")
     k = resolve_pass(case, pass_index)
     forces = clamp_forces(case, clamp_forces_n)
     crit = criterion_name(case, criterion)
+    require_model(case, "stability", crit)
     obj = CRITERIA.get(crit)
     if not getattr(obj, "certified", False):
         ev = PassEvaluator(case, k, crit, quasi_static=quasi_static)
@@ -158,10 +158,10 @@ def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | No
     With an uncertainty set: over the set (:func:`clampopt.runs.robust.holds_over_set`)."""
     from clampopt.model.statics import StaticInfeasibleError
 
-    require_rigid(case, "stability")
     k = resolve_pass(case, pass_index)
     forces = clamp_forces(case, clamp_forces_n)
     crit = criterion_name(case, criterion)
+    require_model(case, "stability", crit)
     obj = CRITERIA.get(crit)
     if case.uncertainty is not None:  # over the set (docs/robustness.md)
         from clampopt.runs.robust import holds_over_set

@@ -19,15 +19,14 @@ def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
     spindle–tool oscillators (workpiece axes, rotated into the pass frame) plus the rigid
     fixture modes at that position (contact springs at that moment's preloads, Rayleigh
     damping), each mode's cutting-point displacement taken from its mass-normalised shape."""
-    from clampopt.model.response import point_map, position_frame
+    from clampopt.model.response import position_frame
 
     p = position_index
     frame = position_frame(case, setup, p)
     w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[p], setup.mass_matrix[p])
     omega = np.sqrt(np.maximum(w2, 0.0))
     zeta = case.damping.ratio(np.where(omega > 0, omega, 1.0))
-    arm = setup.tool_position_m[p] - setup.masses[p].center_of_mass_m
-    at_cut = (frame @ point_map(arm) @ phi)[:2]  # (2, 6) pass-frame displacement per mode
+    at_cut = (frame @ setup.cut_point_map(p) @ phi)[:2]  # (2, n_q) pass-frame displacement per mode
     axes = {"x": 0, "y": 1, "z": 2}
     m, c, k, rows = [], [], [], []
     for ax in case.spindle:
@@ -39,6 +38,8 @@ def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
         k.append(ax.stiffness_n_per_m)
         rows.append(direction)
     keep = omega > 0
+    if setup.workpiece is not None:  # the reduced FE workpiece: the modes it retains (docs/model.md 4.5)
+        keep &= omega <= 2 * np.pi * setup.workpiece.highest_retained_hz
     m.extend(np.ones(int(keep.sum())))
     c.extend(2 * zeta[keep] * omega[keep])
     k.extend(omega[keep] ** 2)

@@ -1,0 +1,128 @@
+"""The flexible workpiece in the decision (docs/model.md 4.5): the pass set-up of the checks
+on the reduced FE workpiece (:mod:`clampopt.fe.reduction`) instead of the 6-DOF rigid body.
+
+:func:`flexible_pass_setup` returns a :class:`~clampopt.model.response.PassSetup` whose
+generalised coordinates are the Craig-Bampton coordinates ``q = [u_b, eta]`` of the mesh at
+the start of the pass (passes ``1..k-1`` removed):
+
+* ``mass_matrix``: ``M_r`` at every position; ``stiffness_matrix``: the workpiece's own
+  ``K_r`` (the contact springs are added by :func:`~clampopt.model.response.pass_dynamics` at
+  each candidate's preloads, as for the rigid body);
+* ``wrench`` (r, 3 n_c): ``d = q @ wrench`` are the contacts' local translations;
+* ``cut_maps`` (n_pos, 3, r): the workpiece's displacement at each sampled cutting point, so
+  the cutting force's generalised force is ``F @ cut_map`` and the chatter check sees the
+  workpiece's receptance at the cutting point, which varies along the pass;
+* ``rigid_coordinates`` (n_pos, r, 6): the rigid-body motions about each position's centre of
+  mass, which project the inertial loads on the restraint check's wrench;
+* ``problems``: the static problems with the workpiece's compliance between the contacts
+  (:meth:`~clampopt.fe.reduction.ReducedWorkpiece.static_compliance`, docs/model.md 3.5) and
+  contact laws without the rigid model's series ``k_w`` (the mesh carries the workpiece's
+  compliance).
+
+The cutting points are the reduction's enrichment, so the static response at every sampled
+position is exact; the interior modes kept are ``analysis.flexible.modes``, checked against
+the frequencies the cut excites (:func:`check_retained_range`).
+
+Caveat: one mesh (and one reduced model) for the whole pass, the one at its start; the
+weight and centre of mass of the equilibrium follow the material removed along the pass as
+for the rigid body (one stripe: under 0.1 % of the mass in the examples).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from collections import OrderedDict
+
+import numpy as np
+
+from clampopt.fe.reduction import ReducedWorkpiece, reduce_workpiece
+from clampopt.fe.workpiece import flexible_workpiece
+from clampopt.model.case import Case
+from clampopt.model.response import PassSetup, pass_setup
+from clampopt.model.statics import static_problem
+
+#: reduced workpieces kept in memory (a pass's set-up is built by each check of the pass)
+CACHE_SIZE = 8
+_CACHE: "OrderedDict[tuple, ReducedWorkpiece]" = OrderedDict()
+
+
+class ReductionRangeError(ValueError):
+    """The reduced model does not retain the workpiece's modes up to the frequencies the cut
+    excites (a setting to raise: ``analysis.flexible.modes``)."""
+
+
+def rigid_laws_case(case: Case) -> Case:
+    """``case`` with the contact laws' series workpiece stiffness ``k_w`` removed: the mesh
+    carries the workpiece's compliance."""
+    laws = case.fixture.laws.with_workpiece_stiffness(np.inf)
+    return dataclasses.replace(case, fixture=case.fixture.with_laws(laws))
+
+
+def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> tuple:
+    """What the reduction depends on, the density aside (:meth:`ReducedWorkpiece.with_density`)."""
+    an = case.analysis.flexible
+    geometry = repr((dataclasses.replace(case.workpiece, density_kg_per_m3=1.0), case.fixture.positions_m.tobytes(),
+                     case.fixture.frames.tobytes(), dataclasses.replace(case.material, density_kg_per_m3=1.0), an))
+    return (hashlib.sha256(geometry.encode()).hexdigest(), int(pass_index),
+            hashlib.sha256(np.ascontiguousarray(cut_points_m).tobytes()).hexdigest())
+
+
+def reduced_workpiece(case: Case, pass_index: int, cut_points_m) -> ReducedWorkpiece:
+    """The reduced FE workpiece at the start of pass ``pass_index`` enriched at
+    ``cut_points_m`` (cached in memory by the inputs it depends on)."""
+    pts = np.asarray(cut_points_m, float)
+    key = _key(case, pass_index, pts)
+    density = case.material.density_kg_per_m3
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key].with_density(density)
+    work = flexible_workpiece(case, pass_index)
+    red = reduce_workpiece(work, case.analysis.flexible.modes, pts)
+    _CACHE[key] = red
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return red
+
+
+def excited_frequency_hz(case: Case, setup: PassSetup) -> float:
+    """The highest frequency of the cutting force's harmonics kept in the response."""
+    return float(setup.spindle_omega_rad_per_s * np.max(setup.harmonic_index) / (2 * np.pi))
+
+
+def check_retained_range(case: Case, red: ReducedWorkpiece, setup: PassSetup) -> None:
+    """Raise :class:`ReductionRangeError` when the highest interior mode the reduction
+    retains lies below the highest harmonic of the cutting force the response keeps: a
+    workpiece mode in the excited range would be missing from the decision."""
+    top = excited_frequency_hz(case, setup)
+    if red.highest_retained_hz < top:
+        raise ReductionRangeError(
+            f"analysis.flexible.modes = {case.analysis.flexible.modes}: the reduced workpiece keeps its modes up to "
+            f"{red.highest_retained_hz:.0f} Hz, below the {top:.0f} Hz of the highest cutting-force harmonic the "
+            f"response keeps (analysis.harmonics = {case.analysis.harmonics} tooth harmonics): raise "
+            "analysis.flexible.modes until the retained range covers it (docs/model.md 4.5)")
+
+
+def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
+                        steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
+    """The :class:`PassSetup` of the checks on the reduced FE workpiece (module docstring)."""
+    case = rigid_laws_case(case)
+    rigid = pass_setup(case, pass_index, spacing_m, steps_per_tooth, harmonics)
+    red = reduced_workpiece(case, pass_index, rigid.tool_position_m)
+    check_retained_range(case, red, rigid)
+    n_pos, r = rigid.n_positions, red.size
+    fx = case.fixture
+    cut_maps = np.stack([red.point_map(p) for p in rigid.tool_position_m])  # (n_pos, 3, r)
+    forces = rigid.position_force_n  # (n_pos, n_t, 3)
+    gen = np.matmul(forces, cut_maps)  # (n_pos, n_t, r)
+    spectrum = np.fft.rfft(gen, axis=1) / gen.shape[1]
+    contact = red.contact_map(fx.frames).reshape(3 * fx.n_contacts, r).T  # (r, 3 n_c)
+    c_mat, c_lin = red.static_compliance(fx.frames, case.gravity_m_per_s2)
+    problems = tuple(dataclasses.replace(static_problem(fx, m, case.gravity_m_per_s2),
+                                         workpiece_compliance_m_per_n=c_mat, workpiece_weight_displacement_m=c_lin)
+                     for m in rigid.masses)
+    rigid_q = np.stack([red.rigid_body_coordinates(m.center_of_mass_m) for m in rigid.masses])
+    return dataclasses.replace(
+        rigid, mass_matrix=np.broadcast_to(red.mass, (n_pos, r, r)), wrench=np.broadcast_to(contact, (n_pos, r, contact.shape[1])),
+        problems=problems, generalized_force=gen, force_harmonics=spectrum[:, rigid.harmonic_index, :],
+        stiffness_matrix=red.stiffness, rigid_coordinates=rigid_q, cut_maps=cut_maps, workpiece=red)
