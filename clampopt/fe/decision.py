@@ -23,9 +23,13 @@ The cutting points are the reduction's enrichment, so the static response at eve
 position is exact; the interior modes kept are ``analysis.flexible.modes``, checked against
 the frequencies the cut excites (:func:`check_retained_range`).
 
-Caveat: one mesh (and one reduced model) for the whole pass, the one at its start; the
-weight and centre of mass of the equilibrium follow the material removed along the pass as
-for the rigid body (one stripe: under 0.1 % of the mass in the examples).
+Material removed along the pass: one mesh (and one reduced model) for the whole pass, the
+one at its start; the weight and centre of mass of the equilibrium follow the material
+removed along the pass as for the rigid body, and so does the mass matrix, by a rank-6
+update whose rigid-body projection is the rigid model's mass matrix at that position
+(:func:`mass_along_pass`). Not a cosmetic correction: on the pocket's first pass the stripe
+is 0.05 % of the mass, and leaving it out moves the lift-off ratio at the pass end by 1.2 %
+(a tooth harmonic close to a fixture mode amplifies the frequency shift).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import numpy as np
 from clampopt.fe.reduction import ReducedWorkpiece, reduce_workpiece
 from clampopt.fe.workpiece import flexible_workpiece
 from clampopt.model.case import Case
+from clampopt.model.dynamics import mass_matrix
 from clampopt.model.response import PassSetup, pass_setup
 from clampopt.model.statics import static_problem
 
@@ -103,6 +108,26 @@ def check_retained_range(case: Case, red: ReducedWorkpiece, setup: PassSetup) ->
             "analysis.flexible.modes until the retained range covers it (docs/model.md 4.5)")
 
 
+def mass_along_pass(red: ReducedWorkpiece, masses, rigid_q: np.ndarray) -> np.ndarray:
+    """(n_pos, r, r): the reduced mass matrix at each position, ``M_r`` of the mesh at the pass
+    start updated for the material removed since, ``M_p = M_r + M_r R A^-1 dM A^-1 R^T M_r``
+    with ``R`` the rigid-body coordinates about the position's centre of mass, ``A = R^T M_r
+    R`` the mesh's rigid-body mass matrix there and ``dM`` the rigid model's mass matrix at
+    the position minus ``A``: then ``R^T M_p R`` is the rigid model's mass matrix exactly
+    (docs/model.md 4.5; the removed material's mass taken from the modes in proportion to the
+    whole mass distribution, which is exact for the rigid-body motions and a first-order
+    approximation of the removed stripe's share of the deformation modes)."""
+    out = np.empty((len(masses), red.size, red.size))
+    for p, (m, r_q) in enumerate(zip(masses, rigid_q)):
+        mr = red.mass @ r_q  # (r, 6)
+        a = r_q.T @ mr
+        dm = mass_matrix(m) - a
+        b = np.linalg.solve(a, mr.T)  # A^-1 R^T M_r (6, r)
+        upd = b.T @ dm @ b
+        out[p] = red.mass + 0.5 * (upd + upd.T)
+    return out
+
+
 def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
                         steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
     """The :class:`PassSetup` of the checks on the reduced FE workpiece (module docstring)."""
@@ -123,6 +148,6 @@ def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = N
                      for m in rigid.masses)
     rigid_q = np.stack([red.rigid_body_coordinates(m.center_of_mass_m) for m in rigid.masses])
     return dataclasses.replace(
-        rigid, mass_matrix=np.broadcast_to(red.mass, (n_pos, r, r)), wrench=np.broadcast_to(contact, (n_pos, r, contact.shape[1])),
+        rigid, mass_matrix=mass_along_pass(red, rigid.masses, rigid_q), wrench=np.broadcast_to(contact, (n_pos, r, contact.shape[1])),
         problems=problems, generalized_force=gen, force_harmonics=spectrum[:, rigid.harmonic_index, :],
         stiffness_matrix=red.stiffness, rigid_coordinates=rigid_q, cut_maps=cut_maps, workpiece=red)

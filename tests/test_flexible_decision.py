@@ -1,0 +1,140 @@
+"""The decision on the reduced FE workpiece (clampopt.fe.decision, docs/model.md 4.5), on a
+coarse mesh (50 mm elements): its pass response against a direct frequency-response solve of
+the full mesh (a second method), its rigid limit against the rigid-body decision, the density
+scaling against a fresh reduction, and the bad input it refuses."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.sparse.linalg as spla
+import yaml
+
+from clampopt.checks.stability import PassEvaluator
+from clampopt.cli import main
+from clampopt.fe import mesh as fe
+from clampopt.fe.decision import flexible_pass_setup, reduced_workpiece, rigid_laws_case
+from clampopt.fe.mesh import cutting_coupling
+from clampopt.fe.reduction import reduce_workpiece
+from clampopt.fe.workpiece import contact_spring_matrix, flexible_workpiece
+from clampopt.io.config import modified
+from clampopt.model.response import harmonic_response, pass_dynamics, static_along_pass
+
+FORCES = np.array([7845.0, 15316.0])
+COARSE = {"workpiece": {"model": "flexible"}, "analysis": {"flexible": {"element_size_mm": 50.0},
+                                                           "sample_spacing_mm": 100.0}}
+
+
+@pytest.fixture(scope="module")
+def flex(pocket):
+    return modified(pocket, COARSE)
+
+
+@pytest.fixture(scope="module")
+def setup(flex):
+    return flexible_pass_setup(flex, 1)
+
+
+@pytest.mark.slow
+def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
+    """Harmonic response of the reduced workpiece on the contact springs at the candidate's
+    preloads (the fast checks' and the chatter check's model) against the full mesh solved
+    directly, ``(K + K_c - w^2 M + i w C) u = T_cut^T F_h`` with the same Rayleigh damping, at
+    harmonics up to half the highest retained mode (the mean; 1 kHz; the one nearest the
+    lowest workpiece mode; the highest below the half), at the first and the last cutting
+    point: the contact deflections and the cutting-point displacement within 1 % (measured
+    0.97 % at 0.49 of the highest retained mode, 5e-5 at 1 kHz). The mean is exact (the cutting
+    points enrich the basis): 1e-8. Both on the mesh of the pass start (the reduced mass
+    without the removal update along the pass, which the rigid-limit test covers)."""
+    n_r = setup.workpiece.size
+    setup = dataclasses.replace(setup, mass_matrix=np.broadcast_to(setup.workpiece.mass, (setup.n_positions, n_r, n_r)))
+    statics = static_along_pass(setup, FORCES)
+    dyn = pass_dynamics(flex, setup, FORCES, statics)
+    qh = harmonic_response(setup, dyn)  # (n_pos, n_h, r)
+    work = flexible_workpiece(rigid_laws_case(flex), 1)
+    frames = flex.fixture.frames
+    omega = setup.spindle_omega_rad_per_s * setup.harmonic_index
+    below = np.flatnonzero(omega < 0.5 * 2 * np.pi * setup.workpiece.highest_retained_hz)
+    assert below.size >= 10  # the band the cut excites most lies below the half
+    first_mode = 2 * np.pi * setup.workpiece.interior_frequencies_hz[0]
+    chosen = {0, int(np.argmin(np.abs(omega - 2 * np.pi * 1000.0))), int(below[-1]),
+              int(below[np.argmin(np.abs(omega[below] - first_mode))])}
+    n_c = flex.fixture.n_contacts
+    for p in (0, setup.n_positions - 1):
+        k_tot = (work.stiffness + contact_spring_matrix(work, frames, dyn.contact_stiffness_n_per_m[p])).tocsc()
+        c = flex.damping.alpha_per_s * work.mass + flex.damping.beta_s * k_tot
+        nodes, w, _ = cutting_coupling(work.mesh, setup.tool_position_m[p])
+        t_cut = fe.coupling_matrix(work.n_dof, nodes, w)  # (3, n_dof)
+        t_contact = np.vstack([frames[i] @ work.couplings[i] for i in range(n_c)])  # (3 n_c, n_dof) local
+        for h in sorted(chosen):
+            f_h = np.fft.rfft(setup.position_force_n[p], axis=0)[setup.harmonic_index[h]] / len(setup.time_s)
+            a = (k_tot - omega[h] ** 2 * work.mass + 1j * omega[h] * c).tocsc()
+            u = spla.spsolve(a, t_cut.T @ f_h)
+            d_full, cut_full = t_contact @ u, t_cut @ u
+            d_red = qh[p, h] @ setup.wrench[p]
+            cut_red = setup.cut_point_map(p) @ qh[p, h]
+            tol = 1e-8 if setup.harmonic_index[h] == 0 else 1e-2
+            assert np.linalg.norm(d_red - d_full) <= tol * np.linalg.norm(d_full), (p, h)
+            assert np.linalg.norm(cut_red - cut_full) <= tol * np.linalg.norm(cut_full), (p, h)
+
+
+def test_rigid_limit_is_the_rigid_body_decision(flex):
+    """Young's modulus x 1e4: the flexible decision's checks at every sampled position tend to
+    the rigid body's on the same contact laws (k_w = inf: the mesh carries the workpiece's
+    compliance), the mass matrix along the pass included (its rigid-body projection is the
+    rigid model's at each position): lift-off, slip and restraint within 2e-4 (the residual
+    is the workpiece's compliance, 1e-4 of the aluminium's), chatter's spectral radius within
+    1e-4. At the real modulus they differ by tens of per cent (the test can fail)."""
+    rigid_case = rigid_laws_case(modified(flex, {"workpiece": {"model": "rigid"}}))
+    rigid = PassEvaluator(rigid_case, 1, "liftoff-restraint")(FORCES)
+    mat = flex.material
+    out = {}
+    for scale in (1.0, 1e4):
+        case = dataclasses.replace(flex, material=dataclasses.replace(mat, youngs_modulus_pa=mat.youngs_modulus_pa * scale))
+        m = PassEvaluator(case, 1, "liftoff-restraint")(FORCES)
+        out[scale] = max(np.abs(m.liftoff_ratio_along_pass / rigid.liftoff_ratio_along_pass - 1).max(),
+                         np.abs(m.slip_ratio_along_pass / rigid.slip_ratio_along_pass - 1).max(),
+                         np.abs(m.restraint_along_pass / rigid.restraint_along_pass - 1).max())
+        if scale > 1:
+            assert abs(m.chatter_spectral_radius - rigid.chatter_spectral_radius) <= 1e-4
+    assert out[1e4] <= 2e-4
+    assert out[1.0] >= 0.1
+
+
+def test_density_scaling_equals_a_fresh_reduction(flex, setup):
+    """The cached reduction at another density (K unchanged, M scaled) against a reduction
+    built at that density: the same reduced mass invariants and eigenfrequencies on the
+    contact springs (1e-9), the same interior frequencies."""
+    red = setup.workpiece
+    heavy = dataclasses.replace(flex, material=dataclasses.replace(flex.material, density_kg_per_m3=7850.0))
+    scaled = reduced_workpiece(heavy, 1, setup.tool_position_m)
+    fresh = reduce_workpiece(flexible_workpiece(rigid_laws_case(heavy), 1), flex.analysis.flexible.modes,
+                             setup.tool_position_m)
+    assert scaled.density_kg_per_m3 == fresh.density_kg_per_m3 == 7850.0
+    np.testing.assert_allclose(scaled.interior_frequencies_hz, fresh.interior_frequencies_hz, rtol=1e-9)
+    k_c = np.full((flex.fixture.n_contacts, 3), 1e8)
+    f_s, f_f = (np.sqrt(scipy.linalg.eigh(w.system_stiffness(flex.fixture.frames, k_c), w.mass, eigvals_only=True))
+                for w in (scaled, fresh))
+    np.testing.assert_allclose(f_s[:20], f_f[:20], rtol=1e-9)
+    np.testing.assert_allclose(scaled.highest_retained_hz * np.sqrt(7850.0 / red.density_kg_per_m3),
+                               red.highest_retained_hz, rtol=1e-12)
+
+
+def test_too_few_modes_for_the_excited_range_is_refused(tmp_path, pocket_dict, capsys):
+    """A reduction that keeps the workpiece's modes only below the cutting-force harmonics the
+    response keeps would decide without the modes the cut excites: exit 2, naming
+    analysis.flexible.modes, before any result is written."""
+    d = yaml.safe_load(yaml.safe_dump(pocket_dict))
+    d["workpiece"]["model"] = "flexible"
+    d["analysis"]["criterion"] = "liftoff-restraint"
+    d["analysis"]["flexible"] = {"element_size_mm": 50, "patch_half_size_mm": 10, "modes": 3}
+    cfg = tmp_path / "few.yaml"
+    cfg.write_text(yaml.safe_dump(d))
+    out = tmp_path / "few.h5"
+    assert main(["stability", str(cfg), "--no-plots", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "analysis.flexible.modes = 3" in err and "Hz" in err and "Traceback" not in err, err
+    assert not out.exists()
