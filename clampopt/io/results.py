@@ -137,8 +137,16 @@ def write_contacts(f: h5py.File, case: Case) -> None:
     put(g, "friction_coefficient", fx.laws.friction_coefficient, "1")
 
 
-def write_workpiece(f: h5py.File, mass: MassProperties) -> None:
+def write_workpiece(f: h5py.File, mass: MassProperties, reduced=None) -> None:
+    """Mass properties; ``reduced``: the reduced FE workpiece of the decision, if any."""
     g = f.create_group("workpiece")
+    if reduced is not None:  # docs/model.md 4.5
+        r = g.create_group("reduced")
+        put(r, "mesh_dof", reduced.mesh.n_dof, "", "DOF of the FE mesh at the pass start")
+        put(r, "size", reduced.size, "", "reduced coordinates: 3 per contact + interior modes + cutting-point vectors")
+        put(r, "retained_modes", reduced.retained_modes, "", "analysis.flexible.modes")
+        put(r, "interior_frequencies_hz", reduced.interior_frequencies_hz, "Hz", "interior coordinates (fixed-interface Ritz values): the retained modes, then the cutting-point enrichment")
+        put(r, "highest_retained_hz", reduced.highest_retained_hz, "Hz", "highest retained mode")
     put(g, "mass_kg", mass.mass_kg, "kg")
     put(g, "center_of_mass_m", mass.center_of_mass_m, "m", "workpiece frame")
     put(g, "inertia_kg_m2", mass.inertia_kg_m2, "kg m^2", "about the current centre of mass, workpiece axes")

@@ -123,7 +123,7 @@ class OptimizeRun:
         at the answer."""
         inputs = results.input_digest(self.case, self.options.record())
         with results.result_file(path, self.case, "optimize", self.pass_index, inputs) as f:
-            results.write_workpiece(f, self.setup.masses[0])
+            results.write_workpiece(f, self.setup.masses[0], self.setup.workpiece)
             g = results.write_optimize(f, self.result, self.options.settings)
             self._write_actuators(g)
             st = results.write_stability(f, self.result.margins, self.setup)

@@ -54,7 +54,7 @@ class StabilityRun:
     def write(self, path: str | Path) -> Path:
         """``/stability`` (attribute ``quasi_static``)."""
         with results.result_file(path, self.case, "stability", self.pass_index) as f:
-            results.write_workpiece(f, self.setup.masses[0])
+            results.write_workpiece(f, self.setup.masses[0], self.setup.workpiece)
             g = results.write_stability(f, self.margins, self.setup)
             g.attrs["quasi_static"] = self.quasi_static
             chatter_results.write_chatter_check(g, self.margins, self.setup)
