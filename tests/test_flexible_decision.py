@@ -138,3 +138,51 @@ def test_too_few_modes_for_the_excited_range_is_refused(tmp_path, pocket_dict, c
     err = capsys.readouterr().err
     assert "analysis.flexible.modes = 3" in err and "Hz" in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+def test_thin_walls_get_their_elements_through_the_thickness():
+    """configs/thin-wall.yaml (4 mm walls and floor, 8 mm elements): analysis.flexible.wall_elements
+    = 2 puts a grid plane inside each wall and the floor, and the mesh's volume at the last
+    pass is the part's (the deleted elements reproduce the removed material exactly)."""
+    from clampopt.fe.workpiece import mesh_breaks
+    from clampopt.io.config import load_config
+    from tests.conftest import ROOT
+
+    case = load_config(ROOT / "configs" / "thin-wall.yaml")
+    n = case.workpiece.tool_path.n_passes
+    work = flexible_workpiece(case, n)  # the frame at the start of its last pass
+    h = case.analysis.flexible.element_size_m
+    breaks = mesh_breaks(case, n, case.analysis.flexible.patch_half_size_m, h)
+    for axis, (lo, hi) in ((0, (-0.080, -0.068)), (1, (-0.050, -0.046)), (1, (0.046, 0.050)), (2, (-0.020, -0.016))):
+        inside = [b for b in breaks[axis] if lo + 1e-9 < b < hi - 1e-9]
+        assert len(inside) >= 1, (axis, lo, hi)  # at least two elements through
+    vol = work.mesh.element_volumes_m3().sum()
+    block = case.workpiece.block
+    removed = sum(np.prod(b.upper_m - b.lower_m) for b in case.workpiece.tool_path.removed_boxes(n))
+    expected = np.prod(block.upper_m - block.lower_m) - removed
+    assert vol == pytest.approx(expected, rel=1e-12)
+
+
+def test_one_element_through_a_wall_and_a_contact_on_removed_material_are_refused(tmp_path, pocket_dict, capsys):
+    """analysis.flexible.wall_elements = 1 (exit 2, the field and what is allowed); a clamp on
+    the top face over the pocket, whose material the first level removes (exit 2, naming the
+    contact's field: the loader refuses it for every workpiece model), before any result is
+    written."""
+    d = yaml.safe_load(yaml.safe_dump(pocket_dict))
+    d["workpiece"]["model"] = "flexible"
+    d["analysis"]["criterion"] = "liftoff-restraint"
+    d["analysis"]["flexible"] = {"element_size_mm": 50, "patch_half_size_mm": 10, "modes": 12, "wall_elements": 1}
+    cfg = tmp_path / "one.yaml"
+    cfg.write_text(yaml.safe_dump(d))
+    assert main(["stability", str(cfg), "--no-plots", "-o", str(tmp_path / "one.h5")]) == 2
+    err = capsys.readouterr().err
+    assert "analysis.flexible.wall_elements" in err and "Traceback" not in err, err
+    d["analysis"]["flexible"]["wall_elements"] = 2
+    d["fixture"]["contacts"].append({"name": "C3", "kind": "clamp", "position_mm": [0, 0, 150], "element": "standard"})
+    d["fixture"]["clamp_forces_n"] = [6830, 4330, 2000]
+    cfg.write_text(yaml.safe_dump(d))
+    out = tmp_path / "top.h5"
+    assert main(["stability", str(cfg), "--pass", "2", "--no-plots", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "fixture.contacts[8].position_mm" in err and "removes" in err and "Traceback" not in err, err
+    assert not out.exists()

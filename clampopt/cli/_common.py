@@ -11,7 +11,7 @@ from typing import NoReturn, Optional
 import numpy as np
 import typer
 
-from clampopt.fe.decision import ReductionRangeError
+from clampopt.fe.workpiece import FlexibleInputError
 from clampopt.io.config import ConfigError, ConfigWarning, load_config
 from clampopt.io.results import output_set
 from clampopt.model.case import Case
@@ -86,11 +86,12 @@ def writing(path):
 
 @contextmanager
 def library_errors():
-    """Bad options (:class:`OptionError`) and a reduced workpiece that misses the excited
-    frequencies (:class:`ReductionRangeError`) exit 2; no static equilibrium exits 4."""
+    """Bad options (:class:`OptionError`) and inputs the FE workpiece cannot represent
+    (:class:`FlexibleInputError`: a patch on no surface, a reduction that misses the
+    excited frequencies, ...) exit 2; no static equilibrium exits 4."""
     try:
         yield
-    except (OptionError, ReductionRangeError) as exc:
+    except (OptionError, FlexibleInputError) as exc:
         fail(str(exc))
     except StaticInfeasibleError as exc:
         fail(str(exc), EXIT_INFEASIBLE)

@@ -41,7 +41,7 @@ from collections import OrderedDict
 import numpy as np
 
 from clampopt.fe.reduction import ReducedWorkpiece, reduce_workpiece
-from clampopt.fe.workpiece import flexible_workpiece
+from clampopt.fe.workpiece import FlexibleInputError, flexible_workpiece
 from clampopt.model.case import Case
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.response import PassSetup, pass_setup
@@ -52,7 +52,7 @@ CACHE_SIZE = 8
 _CACHE: "OrderedDict[tuple, ReducedWorkpiece]" = OrderedDict()
 
 
-class ReductionRangeError(ValueError):
+class ReductionRangeError(FlexibleInputError):
     """The reduced model does not retain the workpiece's modes up to the frequencies the cut
     excites (a setting to raise: ``analysis.flexible.modes``)."""
 
@@ -128,6 +128,22 @@ def mass_along_pass(red: ReducedWorkpiece, masses, rigid_q: np.ndarray) -> np.nd
     return out
 
 
+def check_cutting_points(case: Case, red: ReducedWorkpiece, setup: PassSetup) -> None:
+    """Raise :class:`FlexibleInputError` when a sampled cutting point lies farther outside
+    the pass's mesh than the tool's radius: the cutter would be cutting air (a tool path that
+    does not match the workpiece, or a pass after the material is gone)."""
+    from clampopt.fe.mesh import cutting_coupling
+
+    radius = 0.5 * case.cutting.diameter_m
+    for p, x in enumerate(setup.tool_position_m):
+        offset = cutting_coupling(red.mesh, x)[2]
+        if offset > radius:
+            raise FlexibleInputError(
+                f"pass {setup.pass_index}, position {p}: the cutting point {np.round(x * 1e3, 3).tolist()} mm lies "
+                f"{offset * 1e3:.1f} mm outside the remaining material, more than the tool radius "
+                f"{radius * 1e3:g} mm: the tool path (tool_path) does not cut this workpiece (workpiece)")
+
+
 def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
                         steps_per_tooth: int | None = None, harmonics: int | None = None) -> PassSetup:
     """The :class:`PassSetup` of the checks on the reduced FE workpiece (module docstring)."""
@@ -137,6 +153,7 @@ def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = N
     check_retained_range(case, red, rigid)
     n_pos, r = rigid.n_positions, red.size
     fx = case.fixture
+    check_cutting_points(case, red, rigid)
     cut_maps = np.stack([red.point_map(p) for p in rigid.tool_position_m])  # (n_pos, 3, r)
     forces = rigid.position_force_n  # (n_pos, n_t, 3)
     gen = np.matmul(forces, cut_maps)  # (n_pos, n_t, r)

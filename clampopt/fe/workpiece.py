@@ -40,11 +40,20 @@ class FlexibleWorkpiece:
         return self.mesh.n_dof
 
 
-def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = None) -> tuple:
+class FlexibleInputError(ValueError):
+    """An input the FE workpiece cannot represent (a contact patch on no surface of the mesh,
+    a cutting point off the mesh, a reduction short of the excited frequencies); the message
+    names the setting. (A contact on material the tool path removes is refused at load.)"""
+
+
+def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = None,
+                element_size_m: float | None = None) -> tuple:
     """Grid lines through the pocket outline, the boundaries of the region removed before
     pass ``k`` (its level's planes and its stripe's edge), the contact points and the edges
     of their patches, so that the deleted elements reproduce the removed volume exactly and
-    every contact patch spans at least 3 x 3 surface nodes (a distributed, not a point, load)."""
+    every contact patch spans at least 3 x 3 surface nodes (a distributed, not a point, load);
+    with ``element_size_m``, also planes that put ``analysis.flexible.wall_elements`` elements
+    through each wall and the floor of the pocket thinner than that many elements."""
     tp = case.workpiece.tool_path
     breaks = [set(), set(), set()]
     boxes = [tp.pocket] + [tp.stripe_box(j) for j in sorted({max(pass_index - 1, 1), pass_index})]
@@ -59,8 +68,26 @@ def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = N
                 for v in (p[axis] - patch_half_size_m, p[axis] + patch_half_size_m):
                     if block.lower_m[axis] < v < block.upper_m[axis]:
                         breaks[axis].add(v)
+    if element_size_m:  # the pocket's walls and floor: at least wall_elements through them
+        n_wall = case.analysis.flexible.wall_elements
+        for axis in range(3):
+            for a, b in wall_intervals(case, axis):
+                if b - a < n_wall * element_size_m:
+                    breaks[axis].update(np.linspace(a, b, n_wall + 1)[1:-1].tolist())
     # merge coordinates closer than a nanometre (the same plane computed two ways)
     return tuple(tuple(sorted({round(v, 9) for v in b})) for b in breaks)
+
+
+def wall_intervals(case: Case, axis: int) -> list[tuple[float, float]]:
+    """The pocket's walls (and floor) across ``axis``: the material between a face of the
+    block and the parallel face of the pocket, where the pocket does not reach the face."""
+    block, pocket = case.workpiece.block, case.workpiece.tool_path.pocket
+    out = []
+    if pocket.lower_m[axis] > block.lower_m[axis] + 1e-9:
+        out.append((float(block.lower_m[axis]), float(pocket.lower_m[axis])))
+    if pocket.upper_m[axis] < block.upper_m[axis] - 1e-9:
+        out.append((float(pocket.upper_m[axis]), float(block.upper_m[axis])))
+    return out
 
 
 def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None = None,
@@ -70,7 +97,7 @@ def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None
     h = element_size_m if element_size_m is not None else an.element_size_m
     half = patch_half_size_m if patch_half_size_m is not None else an.patch_half_size_m
     block = case.workpiece.block
-    mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(case, pass_index, half))
+    mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(case, pass_index, half, h))
     removed = case.workpiece.tool_path.removed_boxes(pass_index)
     if removed:
         mesh, _ = fe.remove_elements(mesh, [(b.lower_m, b.upper_m) for b in removed])
@@ -78,8 +105,13 @@ def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None
     k = fe.assemble_stiffness(mesh, mat.youngs_modulus_pa, mat.poisson_ratio)
     m = fe.assemble_mass(mesh, mat.density_kg_per_m3)
     couplings = []
-    for p, n in zip(case.fixture.positions_m, case.fixture.normals):
-        nodes, weights = fe.patch_coupling(mesh, p, n, half)
+    for name, p, n in zip(case.fixture.names, case.fixture.positions_m, case.fixture.normals):
+        try:
+            nodes, weights = fe.patch_coupling(mesh, p, n, half)
+        except ValueError as exc:
+            raise FlexibleInputError(
+                f"contact {name} at {np.round(p * 1e3, 3).tolist()} mm: no surface of the mesh of pass {pass_index} "
+                f"under its patch (analysis.flexible.patch_half_size_mm = {half * 1e3:g}): {exc}") from None
         couplings.append(fe.coupling_matrix(mesh.n_dof, nodes, weights))
     return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half, float(mat.density_kg_per_m3))
 

@@ -170,7 +170,8 @@ def build_analysis(a: AnalysisSpec) -> Analysis:
         lobes_min_rpm=a.lobes_min_rpm,
         lobes_max_rpm=a.lobes_max_rpm,
         lobes_speeds=a.lobes_speeds,
-        flexible=FlexibleAnalysis(f.element_size_mm * MM, f.patch_half_size_mm * MM, f.modes),
+        flexible=FlexibleAnalysis(f.element_size_mm * MM, f.patch_half_size_mm * MM, f.modes,
+                                  f.wall_elements),
     )
 
 

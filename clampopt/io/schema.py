@@ -337,6 +337,9 @@ class FlexibleSpec(Strict):
     element_size_mm: float = Field(default=25.0, gt=0, description="hexahedral element edge length")
     patch_half_size_mm: float = Field(default=10.0, gt=0, description="half side of each contact's coupling patch")
     modes: int = Field(default=12, ge=1, le=200, description="workpiece modes kept")
+    wall_elements: int = Field(default=2, ge=2, le=8, description="elements at least through the thickness of "
+                               "the pocket's walls and floor (a thinner wall than element_size_mm gets its own "
+                               "grid planes)")
 
 
 class AnalysisSpec(Strict):

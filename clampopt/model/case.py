@@ -79,6 +79,7 @@ class FlexibleAnalysis:
     element_size_m: float
     patch_half_size_m: float
     modes: int
+    wall_elements: int = 2  # at least, through the pocket's walls and floor
 
 
 @dataclass(frozen=True)
