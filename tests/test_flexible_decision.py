@@ -46,7 +46,7 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     harmonics up to half the highest retained mode (the mean; 1 kHz; the one nearest the
     lowest workpiece mode; the highest below the half), at the first and the last cutting
     point: the contact deflections and the cutting-point displacement within 1 % (measured
-    0.97 % at 0.49 of the highest retained mode, 5e-5 at 1 kHz). The mean is exact (the cutting
+    0.98 % at 0.49 of the highest retained mode, 1e-4 at 1 kHz). The mean is exact (the cutting
     points enrich the basis): 1e-8. Both on the mesh of the pass start (the reduced mass
     without the removal update along the pass, which the rigid-limit test covers)."""
     n_r = setup.workpiece.size

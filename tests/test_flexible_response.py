@@ -105,8 +105,11 @@ def test_quasi_static_forces_match_rigid_route(pocket, model, rigid):
     _, dyn, _, rq = rigid
     pf = np.abs(model.contact_stiffness_n_per_m * rs.contact_displacement_m)[..., 2].max(axis=1)
     pr = np.abs(dyn.contact_stiffness_n_per_m[:, None] * rq.contact_displacement_m)[..., 2].max(axis=1)
-    # the 10 rpm kinematic force is the 2500 rpm one (same feed per tooth) on a slower clock
-    np.testing.assert_allclose(pf, pr, rtol=0.025)
+    # the 10 rpm kinematic force is the 2500 rpm one (same feed per tooth) on a slower clock;
+    # the two models agree to the workpiece's compliance the rigid route's k_w leaves out:
+    # 2.54 % at worst with two elements through the pocket's 50 mm walls (wall_elements), under
+    # 2.5 % with one
+    np.testing.assert_allclose(pf, pr, rtol=0.03)
 
 
 @pytest.mark.slow
