@@ -14,7 +14,7 @@ from clampopt.cli._common import (EXIT_MISSING_PASSES, ConfigArg, NoPlotsOpt, Ou
                                   library_errors, load, named_forces, writing)
 from clampopt.checks.chatter.deciding import CHATTER_OFF_WARNING
 from clampopt.runs.optimize import parse_pass_range
-from clampopt.io import results
+from clampopt.io import schedule_file
 from clampopt.runs.schedule import (MissingPassesError, MixedInputsError, compact_ranges, default_steps, ranges_text,
                                     run_schedule, shop_floor_schedule)
 
@@ -59,7 +59,7 @@ def schedule(config: Path = ConfigArg,
         typer.echo(f"verifying a step schedule of at most {n_steps} steps and the constant forces at every pass "
                    f"({run.rows[0]['criterion']} criterion, {workers} processes)", err=True)
         with library_errors():
-            run = shop_floor_schedule(run, n_steps, safety_factor, workers, results.read_schedule_checks(path),
+            run = shop_floor_schedule(run, n_steps, safety_factor, workers, schedule_file.read_schedule_checks(path),
                                       lambda text: typer.echo(text, err=True))
     elif n_steps > 0:
         typer.echo(f"no step schedule: {int((~run.stable).sum())} passes have no stable answer", err=True)

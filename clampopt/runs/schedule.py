@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clampopt.io import plots, results
+from clampopt.io import plots, results, schedule_file
 from clampopt.model.case import Case
 from clampopt.runs._common import OptionError, headline, plot_base
 from clampopt.study import steps as steps_mod
@@ -100,9 +100,9 @@ class ScheduleRun:
 
     def write(self, path: str | Path) -> Path:
         """``schedule.h5`` and, with a step schedule, ``schedule.csv`` next to it."""
-        results.write_schedule(path, self.case, self.rows, self)
+        schedule_file.write_schedule(path, self.case, self.rows, self)
         if self.steps is not None:
-            results.write_schedule_csv(Path(path).with_suffix(".csv"), self)
+            schedule_file.write_schedule_csv(Path(path).with_suffix(".csv"), self)
         return Path(path)
 
     @property
