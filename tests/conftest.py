@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,10 @@ import yaml
 
 from clampopt.io.config import load_config, parse_config
 from clampopt.io.results import RESULTS_DIR_ENV
+
+# the reduced FE workpieces the flexible decision caches on disk (clampopt.fe.decision): a
+# folder of the session's own (one per xdist worker), not the user's ~/.cache
+os.environ["CLAMPOPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="clampopt-test-cache-")
 
 ROOT = Path(__file__).resolve().parents[1]
 POCKET = ROOT / "configs" / "pocket.yaml"

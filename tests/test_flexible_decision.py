@@ -186,3 +186,28 @@ def test_one_element_through_a_wall_and_a_contact_on_removed_material_are_refuse
     err = capsys.readouterr().err
     assert "fixture.contacts[8].position_mm" in err and "removes" in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+def test_reduction_cached_on_disk_is_the_reduction(flex, setup):
+    """The compact form read back from the disk cache (memory cache cleared) equals the one
+    built, every array bit for bit; an unreadable cache file is rebuilt (the same frequencies
+    on the contact springs) and rewritten, not an error."""
+    from clampopt.fe import decision
+
+    pts = setup.tool_position_m
+    built = reduced_workpiece(flex, 1, pts)
+    key = decision._key(flex, 1, pts)
+    path = decision.cache_dir() / f"{key}.npz"
+    assert path.is_file()
+    decision._CACHE.clear()
+    again = reduced_workpiece(flex, 1, pts)
+    for name, value in built.to_arrays().items():
+        np.testing.assert_array_equal(again.to_arrays()[name], value, err_msg=name)
+    path.write_bytes(b"not an npz file")
+    decision._CACHE.clear()
+    rebuilt = reduced_workpiece(flex, 1, pts)
+    k_c = np.full((flex.fixture.n_contacts, 3), 1e8)
+    f_built, f_rebuilt = (w.modes(flex.fixture.frames, k_c)[0] for w in (built, rebuilt))
+    np.testing.assert_allclose(f_rebuilt, f_built, rtol=1e-9)
+    with np.load(path) as arrays:  # rewritten
+        assert "mass" in arrays

@@ -36,7 +36,10 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import os
+import tempfile
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 
@@ -49,7 +52,9 @@ from clampopt.model.statics import static_problem
 
 #: reduced workpieces kept in memory (a pass's set-up is built by each check of the pass)
 CACHE_SIZE = 8
-_CACHE: "OrderedDict[tuple, ReducedWorkpiece]" = OrderedDict()
+_CACHE: "OrderedDict[str, ReducedWorkpiece]" = OrderedDict()
+#: the cached form's version: a change of the reduction or of its fields makes new keys
+CACHE_FORMAT = 1
 
 
 class ReductionRangeError(FlexibleInputError):
@@ -64,30 +69,72 @@ def rigid_laws_case(case: Case) -> Case:
     return dataclasses.replace(case, fixture=case.fixture.with_laws(laws))
 
 
-def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> tuple:
-    """What the reduction depends on, the density aside (:meth:`ReducedWorkpiece.with_density`)."""
+def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> str:
+    """Digest of what the reduction depends on, the density aside
+    (:meth:`ReducedWorkpiece.with_density`), and of the format of the cached form."""
     an = case.analysis.flexible
     geometry = repr((dataclasses.replace(case.workpiece, density_kg_per_m3=1.0), case.fixture.positions_m.tobytes(),
-                     case.fixture.frames.tobytes(), dataclasses.replace(case.material, density_kg_per_m3=1.0), an))
-    return (hashlib.sha256(geometry.encode()).hexdigest(), int(pass_index),
-            hashlib.sha256(np.ascontiguousarray(cut_points_m).tobytes()).hexdigest())
+                     case.fixture.frames.tobytes(), dataclasses.replace(case.material, density_kg_per_m3=1.0), an,
+                     int(pass_index), np.ascontiguousarray(cut_points_m, float).tobytes(), CACHE_FORMAT))
+    return hashlib.sha256(geometry.encode()).hexdigest()
+
+
+def cache_dir() -> Path | None:
+    """Where reduced workpieces are kept between runs: ``$CLAMPOPT_CACHE_DIR`` (``off``: not
+    kept), else ``$XDG_CACHE_HOME/clampopt/reduced`` or ``~/.cache/clampopt/reduced``."""
+    env = os.environ.get("CLAMPOPT_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "none") else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "clampopt" / "reduced"
+
+
+def _read_cached(key: str) -> ReducedWorkpiece | None:
+    folder = cache_dir()
+    path = folder / f"{key}.npz" if folder else None
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as arrays:
+            return ReducedWorkpiece.from_arrays(arrays)
+    except (OSError, KeyError, ValueError):  # unreadable or of another format: rebuilt and rewritten
+        return None
+
+
+def _write_cached(key: str, red: ReducedWorkpiece) -> None:
+    folder = cache_dir()
+    if folder is None:
+        return
+    tmp = None
+    try:  # a temporary file renamed into place: a reader never sees half a file
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".npz.tmp", dir=folder)
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **red.to_arrays())
+        os.replace(tmp, folder / f"{key}.npz")
+    except OSError:  # a cache that cannot be written costs time, not the answer
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def reduced_workpiece(case: Case, pass_index: int, cut_points_m) -> ReducedWorkpiece:
     """The reduced FE workpiece at the start of pass ``pass_index`` enriched at
-    ``cut_points_m`` (cached in memory by the inputs it depends on)."""
+    ``cut_points_m``, in its compact form (:meth:`ReducedWorkpiece.compact`): cached in memory
+    and on disk (:func:`cache_dir`) by the digest of the inputs it depends on, so a study's
+    checks of a pass (its search, margins, the schedule's verifications) reduce it once."""
     pts = np.asarray(cut_points_m, float)
     key = _key(case, pass_index, pts)
     density = case.material.density_kg_per_m3
-    if key in _CACHE:
-        _CACHE.move_to_end(key)
-        return _CACHE[key].with_density(density)
-    work = flexible_workpiece(case, pass_index)
-    red = reduce_workpiece(work, case.analysis.flexible.modes, pts)
+    red = _CACHE.get(key) or _read_cached(key)
+    if red is None:
+        work = flexible_workpiece(case, pass_index)
+        red = reduce_workpiece(work, case.analysis.flexible.modes, pts).compact(pts)
+        _write_cached(key, red)
     _CACHE[key] = red
+    _CACHE.move_to_end(key)
     while len(_CACHE) > CACHE_SIZE:
         _CACHE.popitem(last=False)
-    return red
+    return red.with_density(density)
 
 
 def excited_frequency_hz(case: Case, setup: PassSetup) -> float:
@@ -132,11 +179,9 @@ def check_cutting_points(case: Case, red: ReducedWorkpiece, setup: PassSetup) ->
     """Raise :class:`FlexibleInputError` when a sampled cutting point lies farther outside
     the pass's mesh than the tool's radius: the cutter would be cutting air (a tool path that
     does not match the workpiece, or a pass after the material is gone)."""
-    from clampopt.fe.mesh import cutting_coupling
-
     radius = 0.5 * case.cutting.diameter_m
     for p, x in enumerate(setup.tool_position_m):
-        offset = cutting_coupling(red.mesh, x)[2]
+        offset = red.cut_offsets_m[p]
         if offset > radius:
             raise FlexibleInputError(
                 f"pass {setup.pass_index}, position {p}: the cutting point {np.round(x * 1e3, 3).tolist()} mm lies "

@@ -279,8 +279,9 @@ def modes(k_mat: sp.spmatrix, m_mat: sp.spmatrix, n_modes: int, shift_hz: float 
     solve = solve or _spd_solver(k_mat - sigma * m_mat, points_m)
     op_inv = spla.LinearOperator(k_mat.shape, matvec=solve, dtype=float)
     n_guard = min(n_modes + 4, k_mat.shape[0] - 1)  # guard vectors help catch repeated roots
+    v0 = np.random.default_rng(0).uniform(-1.0, 1.0, k_mat.shape[0])  # ARPACK's start: seeded (reproducible)
     w2, phi = spla.eigsh(k_mat, k=n_guard, M=m_mat, sigma=sigma, which="LM", OPinv=op_inv,
-                         tol=tol)
+                         tol=tol, v0=v0)
     # Rayleigh-Ritz on the Lanczos basis: exact K- and M-orthogonality of the returned shapes.
     w2, q = scipy.linalg.eigh(phi.T @ (k_mat @ phi), phi.T @ (m_mat @ phi))
     w2, phi = w2[:n_modes], phi @ q[:, :n_modes]

@@ -34,7 +34,7 @@ is full.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import scipy.linalg
@@ -55,8 +55,8 @@ class ReducedWorkpiece:
     ``u_b`` (first ``3 n_c``): each contact's coupled translation in global components
     (contact ``i`` at ``3i:3i+3``); ``eta``: interior modal coordinates (mass-normalised)."""
 
-    mesh: fe.HexMesh
-    basis: np.ndarray  # (n_dof, r) V: u = V q
+    mesh: fe.HexMesh | None  # None in the compact form
+    basis: np.ndarray | None  # (n_dof, r) V: u = V q; None in the compact form
     stiffness: np.ndarray  # (r, r) V^T K V, N/m (workpiece only, no contact springs)
     mass: np.ndarray  # (r, r) V^T M V, kg
     n_contacts: int
@@ -66,6 +66,12 @@ class ReducedWorkpiece:
     highest_retained_hz: float  # frequency of the highest of the retained modes
     contact_points_m: np.ndarray  # (n_c, 3) the coupled centre of each contact's patch (T x)
     density_kg_per_m3: float  # of the mass matrix
+    # the decision's compact form (:meth:`compact`): no mesh and basis, the maps at the
+    # enriched cutting points kept instead
+    mesh_dof: int = 0  # DOF of the mesh reduced
+    cut_points_m: np.ndarray | None = None  # (n_p, 3)
+    cut_maps: np.ndarray | None = None  # (n_p, 3, r) point_map at each
+    cut_offsets_m: np.ndarray | None = None  # (n_p,) distance of each outside the mesh (0: inside)
 
     @property
     def n_boundary(self) -> int:
@@ -73,7 +79,35 @@ class ReducedWorkpiece:
 
     @property
     def size(self) -> int:
-        return self.basis.shape[1]
+        return self.stiffness.shape[0]
+
+    def compact(self, points_m) -> "ReducedWorkpiece":
+        """This reduction without its mesh and basis (``(n_dof, r)``: megabytes), with the
+        :meth:`point_map` of ``points_m`` kept: what the decision of a pass needs, small enough
+        to cache on disk (``clampopt.fe.decision``)."""
+        pts = np.asarray(points_m, float).reshape(-1, 3)
+        maps = np.stack([self.point_map(p) for p in pts]) if len(pts) else np.zeros((0, 3, self.size))
+        offsets = np.array([cutting_coupling(self.mesh, p)[2] for p in pts])
+        return replace(self, mesh=None, basis=None, mesh_dof=self.mesh.n_dof, cut_points_m=pts, cut_maps=maps,
+                       cut_offsets_m=offsets)
+
+    def to_arrays(self) -> dict:
+        """The compact form as named arrays (``numpy.savez``); :meth:`from_arrays` reads them."""
+        if self.basis is not None:
+            raise ValueError("to_arrays: the compact form only (ReducedWorkpiece.compact)")
+        return {f.name: np.asarray(getattr(self, f.name)) for f in fields(self) if f.name not in ("mesh", "basis")}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> "ReducedWorkpiece":
+        ints = {"n_contacts", "retained_modes", "cut_vectors", "mesh_dof"}
+        floats = {"highest_retained_hz", "density_kg_per_m3"}
+        kw = {}
+        for f in fields(cls):
+            if f.name in ("mesh", "basis"):
+                continue
+            v = np.asarray(arrays[f.name])
+            kw[f.name] = int(v) if f.name in ints else float(v) if f.name in floats else v
+        return cls(mesh=None, basis=None, **kw)
 
     def contact_springs(self, frames, contact_stiffness_n_per_m) -> np.ndarray:
         """(r, r): ``sum_i R_i^T diag(k_i) R_i`` on each contact's ``u_b`` block."""
@@ -105,7 +139,13 @@ class ReducedWorkpiece:
     def point_map(self, point_m) -> np.ndarray:
         """(3, r): the displacement (global) at a point of the mesh per reduced coordinate,
         ``T_cut V`` with the trilinear interpolation of :func:`cutting_coupling`; the
-        generalised force of a force ``F`` there is ``point_map.T @ F``."""
+        generalised force of a force ``F`` there is ``point_map.T @ F``. The compact form knows
+        the points it kept only."""
+        if self.basis is None:
+            hit = np.flatnonzero(np.all(np.abs(self.cut_points_m - np.asarray(point_m, float)) <= 1e-12, axis=1))
+            if not hit.size:
+                raise KeyError(f"point_map: {np.asarray(point_m).tolist()} is not a kept point of the compact form")
+            return self.cut_maps[hit[0]]
         nodes, w, _ = cutting_coupling(self.mesh, point_m)
         rows = self.basis[fe.node_dofs(nodes)]  # (8, 3, r)
         return np.einsum("a,ajr->jr", w, rows)
@@ -233,4 +273,4 @@ def reduce_workpiece(work, n_modes: int, cut_points_m=(), tol: float = ORTHOGONA
                             np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), n_modes,
                             phi.shape[1] - modal_part.shape[1],
                             float(near_fixed.frequencies_hz[-1]) if n_modes else 0.0, centres,
-                            float(work.density_kg_per_m3))
+                            float(work.density_kg_per_m3), mesh_dof=mesh.n_dof)

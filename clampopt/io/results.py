@@ -142,7 +142,7 @@ def write_workpiece(f: h5py.File, mass: MassProperties, reduced=None) -> None:
     g = f.create_group("workpiece")
     if reduced is not None:  # docs/model.md 4.5
         r = g.create_group("reduced")
-        put(r, "mesh_dof", reduced.mesh.n_dof, "", "DOF of the FE mesh at the pass start")
+        put(r, "mesh_dof", reduced.mesh_dof, "", "DOF of the FE mesh at the pass start")
         put(r, "size", reduced.size, "", "reduced coordinates: 3 per contact + interior modes + cutting-point vectors")
         put(r, "retained_modes", reduced.retained_modes, "", "analysis.flexible.modes")
         put(r, "interior_frequencies_hz", reduced.interior_frequencies_hz, "Hz", "interior coordinates (fixed-interface Ritz values): the retained modes, then the cutting-point enrichment")

@@ -159,8 +159,9 @@ class RaySearch:
     :class:`NonlinearOracle`, or any object with that interface)."""
 
     def __init__(self, oracle, lower_n, upper_n, rel_tol: float = 0.01, first_guess_n: float | None = None,
-                 progress=None):
+                 progress=None, label: str = "certified search"):
         self.oracle = oracle
+        self.label = label  # of the progress lines: "ray search" under a fast criterion (nothing certified)
         self.lower = np.asarray(lower_n, float)
         self.upper = np.asarray(upper_n, float)
         self.rel_tol = max(float(rel_tol), 1e-6)  # a zero tolerance would bisect between adjacent floats
@@ -180,7 +181,7 @@ class RaySearch:
             self.best_s, self.best_d, self.best_fail = s_hold, d.copy(), s_fail
             self.history.append(s_hold * d)
             if self.progress:
-                self.progress(f"certified search: |F| {s_hold:.0f} N along "
+                self.progress(f"{self.label}: |F| {s_hold:.0f} N along "
                               f"[{', '.join(f'{v:.3f}' for v in d)}]")
         return s_hold
 
@@ -426,6 +427,9 @@ def certify(case: Case, setup: PassSetup, lower_n, upper_n, start_n=None, rel_to
                            *args, oracle.simulations, time.perf_counter() - t0, message)
 
 
+RAYS_LABEL = "ray search"  # the progress lines of the search under a fast criterion
+
+
 def rays(evaluator, settings, progress=None, start_n=None):
     """The ray search of this module under the evaluator's (fast) criterion, within
     ``lower_bound_n <= F <= upper_bound_ceiling_n``: deterministic, and the search the
@@ -442,7 +446,8 @@ def rays(evaluator, settings, progress=None, start_n=None):
     why = ""
     if start_n is not None and np.all(np.asarray(start_n, float) > 0):
         d0 = np.asarray(start_n, float) / np.linalg.norm(start_n)
-        search = RaySearch(oracle, lower, upper, settings.tolerance, float(np.linalg.norm(start_n)), progress)
+        search = RaySearch(oracle, lower, upper, settings.tolerance, float(np.linalg.norm(start_n)), progress,
+                           RAYS_LABEL)
         search.down_factor = LOCAL_DOWN_FACTOR
         search.try_direction(d0)
         search.refine(LOCAL_STEP_RAD, 1e-3)
@@ -460,7 +465,7 @@ def rays(evaluator, settings, progress=None, start_n=None):
             return _rays_finish(evaluator, oracle, search, start, settings, t0, {"local": True})
         if progress:
             progress(f"continuation: {why}; global search")
-    search = RaySearch(oracle, lower, upper, settings.tolerance, None, progress)
+    search = RaySearch(oracle, lower, upper, settings.tolerance, None, progress, RAYS_LABEL)
     scan = scan_directions(n, lower, upper, 9 if n == 2 else 6 * n)
     for d in scan:
         search.try_direction(d)

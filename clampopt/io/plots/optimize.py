@@ -84,7 +84,7 @@ def convergence(path, history_norm_n, history_stable, clamp_names, clamp_forces_
         ax.set_ylim(bottom=0)
         ax.set_ylabel("holding ‖F_c‖ (N)")
         ax.grid(True, alpha=0.3)
-        ax.set_title("certified search: holding norm along each direction", fontsize=9)
+        ax.set_title("search by rays: holding norm along each direction", fontsize=9)
         _legend_right(ax)
     forces = _forces_label(clamp_names, clamp_forces_n)
     verdict = (f"answer {forces}, ‖F_c‖ {np.linalg.norm(clamp_forces_n):.0f} N: STABLE" if stable else
