@@ -10,7 +10,6 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
-import scipy.sparse.linalg as spla
 import yaml
 
 from clampopt.checks.stability import PassEvaluator
@@ -72,7 +71,11 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
         for h in sorted(chosen):
             f_h = np.fft.rfft(setup.position_force_n[p], axis=0)[setup.harmonic_index[h]] / len(setup.time_s)
             a = (k_tot - omega[h] ** 2 * work.mass + 1j * omega[h] * c).tocsc()
-            u = spla.spsolve(a, t_cut.T @ f_h)
+            f = t_cut.T @ f_h
+            # nested-dissection LU without pivoting (3x faster than spsolve here), its answer
+            # held to the residual of the equations it solves
+            u = fe._spd_solver(a, work.mesh.points_m)(f.astype(complex))
+            assert np.linalg.norm(a @ u - f) <= 1e-9 * np.linalg.norm(f)
             d_full, cut_full = t_contact @ u, t_cut @ u
             d_red = qh[p, h] @ setup.wrench[p]
             cut_red = setup.cut_point_map(p) @ qh[p, h]
