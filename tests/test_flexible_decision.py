@@ -15,12 +15,12 @@ import yaml
 from clampopt.checks.stability import PassEvaluator
 from clampopt.cli import main
 from clampopt.fe import mesh as fe
-from clampopt.fe.decision import flexible_pass_setup, reduced_workpiece, rigid_laws_case
+from clampopt.fe.decision import engaged_points, flexible_pass_setup, reduced_workpiece, rigid_laws_case
 from clampopt.fe.mesh import cutting_coupling
 from clampopt.fe.reduction import reduce_workpiece
 from clampopt.fe.workpiece import contact_spring_matrix, flexible_workpiece
 from clampopt.io.config import modified
-from clampopt.model.response import harmonic_response, pass_dynamics, static_along_pass
+from clampopt.model.response import harmonic_response, pass_dynamics, pass_setup, point_map, static_along_pass
 
 FORCES = np.array([7845.0, 15316.0])
 COARSE = {"workpiece": {"model": "flexible"}, "analysis": {"flexible": {"element_size_mm": 50.0},
@@ -51,7 +51,9 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     n_r = setup.workpiece.size
     setup = dataclasses.replace(setup, mass_matrix=np.broadcast_to(setup.workpiece.mass, (setup.n_positions, n_r, n_r)))
     statics = static_along_pass(setup, FORCES)
-    dyn = pass_dynamics(flex, setup, FORCES, statics)
+    # Rayleigh damping on every mode in both (the reduction is what is tested here; the
+    # strain-energy damping of the decision: test_modal_damping_follows_the_strain_energy)
+    dyn = dataclasses.replace(pass_dynamics(flex, setup, FORCES, statics), workpiece_damping_ratio=None)
     qh = harmonic_response(setup, dyn)  # (n_pos, n_h, r)
     work = flexible_workpiece(rigid_laws_case(flex), 1)
     frames = flex.fixture.frames
@@ -65,7 +67,7 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     for p in (0, setup.n_positions - 1):
         k_tot = (work.stiffness + contact_spring_matrix(work, frames, dyn.contact_stiffness_n_per_m[p])).tocsc()
         c = flex.damping.alpha_per_s * work.mass + flex.damping.beta_s * k_tot
-        nodes, w, _ = cutting_coupling(work.mesh, setup.tool_position_m[p])
+        nodes, w, _ = cutting_coupling(work.mesh, setup.workpiece.cut_points_m[p])  # where the force acts
         t_cut = fe.coupling_matrix(work.n_dof, nodes, w)  # (3, n_dof)
         t_contact = np.vstack([frames[i] @ work.couplings[i] for i in range(n_c)])  # (3 n_c, n_dof) local
         for h in sorted(chosen):
@@ -87,12 +89,19 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
 def test_rigid_limit_is_the_rigid_body_decision(flex):
     """Young's modulus x 1e4: the flexible decision's checks at every sampled position tend to
     the rigid body's on the same contact laws (k_w = inf: the mesh carries the workpiece's
-    compliance), the mass matrix along the pass included (its rigid-body projection is the
-    rigid model's at each position): lift-off, slip and restraint within 2e-4 (the residual
+    compliance) and the cutting force at the same point (the cutter's periphery), the mass
+    matrix along the pass included (its rigid-body projection is the rigid model's at each
+    position): lift-off, slip and restraint within 2e-4 (the residual
     is the workpiece's compliance, 1e-4 of the aluminium's), chatter's spectral radius within
     1e-4. At the real modulus they differ by tens of per cent (the test can fail)."""
     rigid_case = rigid_laws_case(modified(flex, {"workpiece": {"model": "rigid"}}))
-    rigid = PassEvaluator(rigid_case, 1, "liftoff-restraint")(FORCES)
+    rs = pass_setup(rigid_case, 1)  # the cutting force where the flexible model applies it (engaged_points)
+    pts = engaged_points(rigid_case, rs)
+    arms = pts - np.array([m.center_of_mass_m for m in rs.masses])
+    gen = np.einsum("pij,pti->ptj", point_map(arms), rs.position_force_n)
+    harm = (np.fft.rfft(gen, axis=1) / gen.shape[1])[:, rs.harmonic_index]
+    rs = dataclasses.replace(rs, tool_position_m=pts, generalized_force=gen, force_harmonics=harm)
+    rigid = PassEvaluator(rigid_case, 1, "liftoff-restraint", setup=rs)(FORCES)
     mat = flex.material
     out = {}
     for scale in (1.0, 1e4):
@@ -214,3 +223,29 @@ def test_reduction_cached_on_disk_is_the_reduction(flex, setup):
     np.testing.assert_allclose(f_rebuilt, f_built, rtol=1e-9)
     with np.load(path) as arrays:  # rewritten
         assert "mass" in arrays
+
+
+def test_modal_damping_follows_the_strain_energy(flex, setup):
+    """Each mode's damping ratio on the reduced workpiece, the fixture's Rayleigh ratio and the
+    material's blended by the mode's strain energy in the part (docs/model.md 4.5), against the
+    same blend from the full mesh's modes on the same springs, whose contact share
+    flexible_modes computes from the full strain energy (a second method): the six fixture
+    modes within 1e-4, the part's two lowest (4.8 kHz, 0.7 of the highest retained mode on
+    this coarse mesh: near-degenerate pairs above it mix differently in the two models)
+    within 8 %; and the part's modes are damped less than the fixture's."""
+    from clampopt.fe.workpiece import flexible_modes
+    from clampopt.model.response import modal_damping_ratio
+
+    statics = static_along_pass(setup, FORCES)
+    dyn = pass_dynamics(flex, setup, FORCES, statics)
+    k_c = dyn.contact_stiffness_n_per_m[0]
+    w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[0], setup.mass_matrix[0])
+    zeta_red = modal_damping_ratio(dyn, setup, w2, phi)[:10]
+    work = flexible_workpiece(rigid_laws_case(flex), 1)
+    full = flexible_modes(work, flex.fixture.frames, k_c, flex.damping, 10)
+    share_contacts = full.contact_participation.reshape(10, -1).sum(axis=1)
+    zeta_full = share_contacts * flex.damping.ratio(2 * np.pi * full.frequencies_hz) + (1 - share_contacts) * \
+        flex.material.damping_ratio
+    np.testing.assert_allclose(zeta_red[:6], zeta_full[:6], rtol=1e-4)  # fixture modes: 95 % in the contacts
+    np.testing.assert_allclose(zeta_red[6:8], zeta_full[6:8], rtol=0.08)  # the part's first two: 5 % measured
+    assert zeta_red.min() < 0.5 * flex.damping.ratio(2 * np.pi * full.frequencies_hz).min()  # part modes: less damped

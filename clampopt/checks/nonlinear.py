@@ -118,7 +118,7 @@ from clampopt.kernels.nonlinear import (CONE_TOLERANCE, TANGENTIAL_ELASTIC, TANG
 from clampopt.checks.regeneration import DEFECT_FLOOR, regen_system, regeneration_summary, tool_omega_max_rad_per_s
 from clampopt.checks.nonlinear_result import NonlinearPassResult, NonlinearResult  # noqa: F401 (re-exported)
 from clampopt.model.case import Case
-from clampopt.model.response import PassSetup
+from clampopt.model.response import PassSetup, require_rigid_setup
 from clampopt.model.statics import StaticSolution, solve_static
 
 CLAMP_MODELS = ("locked", "force")
@@ -176,6 +176,7 @@ def _load_table(setup: PassSetup, position_index: int, steps_per_rev: int) -> np
 def _check_options(setup: PassSetup, position_index: int, clamp_model: str, tangential_model: str,
                    damping_model: str) -> tuple[int, int]:
     """Validate the model names and the position; return (position index, tangential mode)."""
+    require_rigid_setup(setup, "the nonlinear contact check")
     if clamp_model not in CLAMP_MODELS:
         raise ValueError(f"clamp_model {clamp_model!r}: use one of {CLAMP_MODELS}")
     if tangential_model not in TANGENTIAL_MODELS:

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clampopt.model.case import Case
-from clampopt.model.response import PassSetup, pass_dynamics, static_along_pass, steady_response
+from clampopt.model.response import PassSetup, pass_dynamics, require_rigid_setup, static_along_pass, steady_response
 
 #: quadrature points over one cycle of the describing-function integrals
 N_THETA = 32
@@ -133,6 +133,7 @@ def describing_function_ratio(case: Case, setup: PassSetup, clamp_forces_n, stat
     steady response; see the module docstring. Ratio ``max_t d_z(t) / delta_0`` with
     ``d_z`` the converged mean plus oscillating normal motion and ``delta_0`` the static
     approach (``< 1`` holds). Not converging within ``iterations`` counts as failing."""
+    require_rigid_setup(setup, "the describing-function screen")
     fc = np.asarray(clamp_forces_n, float)
     statics = statics if statics is not None else static_along_pass(setup, fc)
     laws = setup.problems[0].laws

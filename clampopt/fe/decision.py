@@ -71,11 +71,19 @@ def rigid_laws_case(case: Case) -> Case:
 
 def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> str:
     """Digest of what the reduction depends on, the density aside
-    (:meth:`ReducedWorkpiece.with_density`), and of the format of the cached form."""
+    (:meth:`ReducedWorkpiece.with_density`), of the format of the cached form and of the code
+    that computes it (clampopt's, SciPy's and NumPy's versions: an upgrade makes new keys; the
+    cache is never evicted, delete the folder to reclaim it)."""
+    import scipy
+
+    from clampopt import __version__
+
     an = case.analysis.flexible
+    mat = case.material  # the elastic constants: density scales exactly, damping and yield do not enter
     geometry = repr((dataclasses.replace(case.workpiece, density_kg_per_m3=1.0), case.fixture.positions_m.tobytes(),
-                     case.fixture.frames.tobytes(), dataclasses.replace(case.material, density_kg_per_m3=1.0), an,
-                     int(pass_index), np.ascontiguousarray(cut_points_m, float).tobytes(), CACHE_FORMAT))
+                     case.fixture.frames.tobytes(), mat.youngs_modulus_pa, mat.poisson_ratio, an,
+                     int(pass_index), np.ascontiguousarray(cut_points_m, float).tobytes(), CACHE_FORMAT,
+                     __version__, scipy.__version__, np.__version__))
     return hashlib.sha256(geometry.encode()).hexdigest()
 
 
@@ -97,7 +105,7 @@ def _read_cached(key: str) -> ReducedWorkpiece | None:
     try:
         with np.load(path, allow_pickle=False) as arrays:
             return ReducedWorkpiece.from_arrays(arrays)
-    except (OSError, KeyError, ValueError):  # unreadable or of another format: rebuilt and rewritten
+    except Exception:  # noqa: BLE001  unreadable, truncated or of another format: rebuilt and rewritten
         return None
 
 
@@ -161,9 +169,9 @@ def mass_along_pass(red: ReducedWorkpiece, masses, rigid_q: np.ndarray) -> np.nd
     with ``R`` the rigid-body coordinates about the position's centre of mass, ``A = R^T M_r
     R`` the mesh's rigid-body mass matrix there and ``dM`` the rigid model's mass matrix at
     the position minus ``A``: then ``R^T M_p R`` is the rigid model's mass matrix exactly
-    (docs/model.md 4.5; the removed material's mass taken from the modes in proportion to the
-    whole mass distribution, which is exact for the rigid-body motions and a first-order
-    approximation of the removed stripe's share of the deformation modes)."""
+    (docs/model.md 4.5). The update lies in the span of ``M_r R``: it leaves the mass of the
+    deformation (everything mass-orthogonal to the rigid-body motions) that of the pass
+    start, and changes the rigid-body inertia only."""
     out = np.empty((len(masses), red.size, red.size))
     for p, (m, r_q) in enumerate(zip(masses, rigid_q)):
         mr = red.mass @ r_q  # (r, 6)
@@ -176,17 +184,45 @@ def mass_along_pass(red: ReducedWorkpiece, masses, rigid_q: np.ndarray) -> np.nd
 
 
 def check_cutting_points(case: Case, red: ReducedWorkpiece, setup: PassSetup) -> None:
-    """Raise :class:`FlexibleInputError` when a sampled cutting point lies farther outside
-    the pass's mesh than the tool's radius: the cutter would be cutting air (a tool path that
-    does not match the workpiece, or a pass after the material is gone)."""
-    radius = 0.5 * case.cutting.diameter_m
-    for p, x in enumerate(setup.tool_position_m):
+    """Raise :class:`FlexibleInputError` when the point where a sampled position's cutting
+    force acts (:func:`engaged_points`, on the cutter's periphery) lies off the pass's mesh by
+    more than half the cutter's radius: the cutter would be cutting air (a tool path that does
+    not match the workpiece, or a pass after the material is gone). Closer, the point goes to
+    the nearest material (:func:`clampopt.fe.mesh.cutting_coupling`): the stripe generator
+    books a level's last, narrower stripe with the engagement of a full one, which puts the
+    point up to about a millimetre off the sliver actually cut (measured on the thin wall)."""
+    tol = 0.25 * case.cutting.diameter_m
+    for p, (x, eng) in enumerate(zip(red.cut_points_m, setup.engagement)):
         offset = red.cut_offsets_m[p]
-        if offset > radius:
+        if offset > tol and not eng.in_air:
             raise FlexibleInputError(
-                f"pass {setup.pass_index}, position {p}: the cutting point {np.round(x * 1e3, 3).tolist()} mm lies "
-                f"{offset * 1e3:.1f} mm outside the remaining material, more than the tool radius "
-                f"{radius * 1e3:g} mm: the tool path (tool_path) does not cut this workpiece (workpiece)")
+                f"pass {setup.pass_index}, position {p}: the cutting force's point {np.round(x * 1e3, 3).tolist()} mm "
+                f"lies {offset * 1e3:.2f} mm outside the remaining material (half the cutter's radius, "
+                f"{tol * 1e3:g} mm, allowed): the tool path (tool_path) does not cut this workpiece (workpiece)")
+
+
+def engaged_points(case: Case, setup: PassSetup) -> np.ndarray:
+    """(n_pos, 3): where the cutting force acts on the flexible workpiece at each sampled
+    position, the cutter's periphery at the centroid direction of the engaged arcs, at mid
+    axial depth (docs/model.md 4.5). The tooth angle runs from ``+y_p`` towards ``+x_p``
+    (Section 1.5), so an arc ``[a, b]`` has the direction ``(cos a - cos b) x_p + (sin b -
+    sin a) y_p``. The rigid model applies the force on the tool axis (Section 4.4; for a rigid
+    body only the moment arm differs, by the cutter's radius); on a flexible part the axis can
+    lie in air (a stripe narrower than the radius) while the material cut is at the periphery.
+    A position in air keeps the axis point (no force)."""
+    from clampopt.model.response import position_frame
+
+    radius = 0.5 * case.cutting.diameter_m
+    out = np.array(setup.tool_position_m, float)
+    for p, eng in enumerate(setup.engagement):
+        if eng.in_air:
+            continue
+        a, b = eng.arcs_rad[:, 0], eng.arcs_rad[:, 1]
+        local = np.array([np.sum(np.cos(a) - np.cos(b)), np.sum(np.sin(b) - np.sin(a)), 0.0])
+        norm = np.linalg.norm(local)
+        if norm > 1e-12:
+            out[p] = out[p] + radius * (position_frame(case, setup, p).T @ (local / norm))
+    return out
 
 
 def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = None,
@@ -194,12 +230,13 @@ def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = N
     """The :class:`PassSetup` of the checks on the reduced FE workpiece (module docstring)."""
     case = rigid_laws_case(case)
     rigid = pass_setup(case, pass_index, spacing_m, steps_per_tooth, harmonics)
-    red = reduced_workpiece(case, pass_index, rigid.tool_position_m)
+    points = engaged_points(case, rigid)
+    red = reduced_workpiece(case, pass_index, points)
     check_retained_range(case, red, rigid)
     n_pos, r = rigid.n_positions, red.size
     fx = case.fixture
     check_cutting_points(case, red, rigid)
-    cut_maps = np.stack([red.point_map(p) for p in rigid.tool_position_m])  # (n_pos, 3, r)
+    cut_maps = np.stack([red.point_map(p) for p in points])  # (n_pos, 3, r)
     forces = rigid.position_force_n  # (n_pos, n_t, 3)
     gen = np.matmul(forces, cut_maps)  # (n_pos, n_t, r)
     spectrum = np.fft.rfft(gen, axis=1) / gen.shape[1]

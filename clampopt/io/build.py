@@ -223,7 +223,7 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
         spec=cfg,
         workpiece=build_workpiece(cfg, source),
         material=Material(mat.density_kg_per_m3, mat.youngs_modulus_gpa * 1e9, mat.poisson_ratio,
-                          mat.yield_strength_mpa * 1e6),
+                          mat.yield_strength_mpa * 1e6, mat.damping_ratio),
         workpiece_model=WORKPIECE_MODELS.canonical(cfg.workpiece.model),
         fixture=build_fixture(cfg),
         cutting=build_cutting(cfg),

@@ -145,7 +145,7 @@ def write_workpiece(f: h5py.File, mass: MassProperties, reduced=None) -> None:
         put(r, "mesh_dof", reduced.mesh_dof, "", "DOF of the FE mesh at the pass start")
         put(r, "size", reduced.size, "", "reduced coordinates: 3 per contact + interior modes + cutting-point vectors")
         put(r, "retained_modes", reduced.retained_modes, "", "analysis.flexible.modes")
-        put(r, "interior_frequencies_hz", reduced.interior_frequencies_hz, "Hz", "interior coordinates (fixed-interface Ritz values): the retained modes, then the cutting-point enrichment")
+        put(r, "interior_frequencies_hz", reduced.interior_frequencies_hz, "Hz", "interior coordinates, ascending (fixed-interface Ritz values of the retained modes and the cutting-point enrichment together)")
         put(r, "highest_retained_hz", reduced.highest_retained_hz, "Hz", "highest retained mode")
     put(g, "mass_kg", mass.mass_kg, "kg")
     put(g, "center_of_mass_m", mass.center_of_mass_m, "m", "workpiece frame")

@@ -65,6 +65,9 @@ class WorkpieceMaterial(Strict):
     youngs_modulus_gpa: float = Field(gt=0, description="Young's modulus")
     poisson_ratio: float = Field(gt=-1.0, lt=0.5, description="Poisson's ratio")
     yield_strength_mpa: float = Field(gt=0, description="yield strength (contact yield limit, eq. (21))")
+    damping_ratio: float = Field(default=0.003, ge=0, lt=1, description="damping ratio of the workpiece's own "
+                                 "elastic deformation (flexible model; blended per mode with the fixture's by "
+                                 "strain energy, docs/model.md 4.5): a monolithic aluminium part 0.001-0.005")
 
 
 class WorkpieceSpec(Strict):

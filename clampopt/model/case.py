@@ -70,6 +70,7 @@ class Material:
     youngs_modulus_pa: float
     poisson_ratio: float
     yield_strength_pa: float
+    damping_ratio: float = 0.003  # of the workpiece's own elastic deformation (flexible model)
 
 
 @dataclass(frozen=True)

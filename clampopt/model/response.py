@@ -111,6 +111,14 @@ class PassSetup:
         return np.matmul(flat, self.rigid_coordinates).reshape(shape[:-1] + (6,))
 
 
+def require_rigid_setup(setup: PassSetup, what: str) -> None:
+    """Raise ``ValueError`` for a flexible set-up in a computation written for the 6-DOF rigid
+    body (the nonlinear arbiter, the time domain, the screens): the commands refuse those on
+    the flexible workpiece before they get here (:func:`clampopt.runs._common.require_model`)."""
+    if setup.flexible:
+        raise ValueError(f"{what} integrates the rigid body: not available on the flexible workpiece's set-up")
+
+
 def position_frame(case: Case, setup: PassSetup, position_index: int) -> np.ndarray:
     """(3, 3) pass-frame rows x_p, y_p, z_p at a sampled position: the source's (a program's
     feed direction) or, without per-position frames, the tool path's."""
@@ -236,6 +244,7 @@ def static_along_pass(setup: PassSetup, clamp_forces_n, exact: bool = False) -> 
 
 def static_residual(setup: PassSetup, statics: PassStatics) -> np.ndarray:
     """Equilibrium residual (n_pos, 6) of the static forces at each position."""
+    require_rigid_setup(setup, "static_residual")
     x = statics.forces.reshape(setup.n_positions, -1)
     return np.einsum("pij,pj->pi", setup.wrench, x) + np.stack([pr.gravity_wrench for pr in setup.problems])
 
@@ -250,6 +259,10 @@ class PassDynamics:
     damping_matrix: np.ndarray  # (n_pos, 6, 6)
     rayleigh_alpha_per_s: float = 0.0  # C = alpha M + beta K
     rayleigh_beta_s: float = 0.0
+    #: a flexible workpiece: its material's damping ratio; the checks damp each mode by the
+    #: strain-energy blend (:func:`modal_damping_ratio`), ``damping_matrix`` is the Rayleigh one.
+    #: None: Rayleigh on every mode (the rigid body; the FE route of ``simulate``)
+    workpiece_damping_ratio: float | None = None
 
 
 def pass_dynamics(case: Case, setup: PassSetup, clamp_forces_n, statics: PassStatics | None = None) -> PassDynamics:
@@ -262,7 +275,8 @@ def pass_dynamics(case: Case, setup: PassSetup, clamp_forces_n, statics: PassSta
     if setup.stiffness_matrix is not None:  # a flexible workpiece: its own stiffness too
         kk = kk + setup.stiffness_matrix
     c = case.damping.alpha_per_s * setup.mass_matrix + case.damping.beta_s * kk
-    return PassDynamics(statics, k, kk, c, case.damping.alpha_per_s, case.damping.beta_s)
+    return PassDynamics(statics, k, kk, c, case.damping.alpha_per_s, case.damping.beta_s,
+                        case.material.damping_ratio if setup.flexible else None)
 
 
 @dataclass(frozen=True)
@@ -274,6 +288,23 @@ class SteadyResponse:
     acceleration: np.ndarray  # (n_pos, n_t, 6)
     contact_displacement_m: np.ndarray  # (n_pos, n_t, n_c, 3) d_i in the local frames
     contact_force_n: np.ndarray  # (n_pos, n_t, n_c, 3) static + dynamic (Q_x, Q_y, P)
+
+
+def modal_damping_ratio(dyn: "PassDynamics", setup: PassSetup, w2: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Damping ratio of each mode (``w2`` (..., n) eigenvalues, ``phi`` (..., n_q, n) mass-normalised
+    shapes) of the flexible workpiece on its contacts: the fixture's Rayleigh ratio at the
+    mode's frequency and the workpiece material's ``damping_ratio``, blended by the mode's
+    strain energy in the contacts and in the part, ``zeta_r = (1 - s_r) zeta_fix(w_r) + s_r
+    zeta_w``, ``s_r = phi_r^T K_r phi_r / w_r^2`` (the modal strain-energy method, docs/model.md
+    4.5). The rigid body's modes have ``s_r = 0``: the Rayleigh ratio of Section 4.1."""
+    omega = np.sqrt(np.maximum(w2, 0.0))
+    w = np.where(omega > 0, omega, 1.0)
+    zeta = dyn.rayleigh_alpha_per_s / (2 * w) + dyn.rayleigh_beta_s * w / 2
+    if setup.stiffness_matrix is None or dyn.workpiece_damping_ratio is None:
+        return zeta
+    own = np.einsum("...ir,ij,...jr->...r", phi, setup.stiffness_matrix, phi)
+    share = np.clip(own / np.maximum(w2, 1e-300), 0.0, 1.0)
+    return (1.0 - share) * zeta + share * dyn.workpiece_damping_ratio
 
 
 def harmonic_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = False) -> np.ndarray:
@@ -290,8 +321,12 @@ def harmonic_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = 
     w2, vec = np.linalg.eigh(chol_inv @ k @ chol_inv.transpose(0, 2, 1))
     phi = chol_inv.transpose(0, 2, 1) @ vec  # (n_pos, 6, 6), columns mass-normalised
     modal_force = np.matmul(setup.force_harmonics, phi)  # (n_pos, n_h, 6)
-    den = (w2[:, None, :] - (omega**2)[None, :, None]
-           + 1j * omega[None, :, None] * (dyn.rayleigh_alpha_per_s + dyn.rayleigh_beta_s * w2[:, None, :]))
+    if setup.flexible and dyn.workpiece_damping_ratio is not None:  # strain-energy damping (docs/model.md 4.5)
+        two_zeta_w = 2 * modal_damping_ratio(dyn, setup, w2, phi) * np.sqrt(np.maximum(w2, 0.0))
+        den = w2[:, None, :] - (omega**2)[None, :, None] + 1j * omega[None, :, None] * two_zeta_w[:, None, :]
+    else:
+        den = (w2[:, None, :] - (omega**2)[None, :, None]
+               + 1j * omega[None, :, None] * (dyn.rayleigh_alpha_per_s + dyn.rayleigh_beta_s * w2[:, None, :]))
     return np.matmul(modal_force / den, phi.transpose(0, 2, 1))
 
 
@@ -393,6 +428,7 @@ def time_domain(case: Case, setup: PassSetup, dyn: PassDynamics, steps_per_tooth
     ``flexible``: a :class:`clampopt.fe.response.FlexiblePassModel`; the workpiece is
     then its lowest modes (modal coordinates, no static correction), ``dyn`` is not used
     for the workpiece and ``displacement`` holds the modal coordinates."""
+    require_rigid_setup(setup, "time_domain")
     if case.tool_path.source != "stripes":
         raise ValueError("simulate --time-domain follows the stripe generator's straight pass at one feed and "
                          f"engagement; this configuration's tool path is a {case.tool_path.source} program: use the "

@@ -16,16 +16,18 @@ from clampopt.registry import CHATTER_METHODS
 
 def cutting_point_system(case, setup, dyn, position_index: int) -> ModalSystem:
     """Relative cutter–workpiece dynamics in the pass plane at a sampled tool position: the
-    spindle–tool oscillators (workpiece axes, rotated into the pass frame) plus the rigid
-    fixture modes at that position (contact springs at that moment's preloads, Rayleigh
-    damping), each mode's cutting-point displacement taken from its mass-normalised shape."""
-    from clampopt.model.response import position_frame
+    spindle–tool oscillators (workpiece axes, rotated into the pass frame) plus the fixture
+    modes at that position (contact springs at that moment's preloads; Rayleigh damping on the
+    rigid body, the strain-energy blend on the reduced FE workpiece, of whose modes those up to
+    the highest retained one: docs/model.md 4.5), each mode's cutting-point displacement taken
+    from its mass-normalised shape."""
+    from clampopt.model.response import modal_damping_ratio, position_frame
 
     p = position_index
     frame = position_frame(case, setup, p)
     w2, phi = scipy.linalg.eigh(dyn.stiffness_matrix[p], setup.mass_matrix[p])
     omega = np.sqrt(np.maximum(w2, 0.0))
-    zeta = case.damping.ratio(np.where(omega > 0, omega, 1.0))
+    zeta = modal_damping_ratio(dyn, setup, w2, phi)  # Rayleigh on the rigid body
     at_cut = (frame @ setup.cut_point_map(p) @ phi)[:2]  # (2, n_q) pass-frame displacement per mode
     axes = {"x": 0, "y": 1, "z": 2}
     m, c, k, rows = [], [], [], []
