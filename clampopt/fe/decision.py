@@ -5,13 +5,15 @@ on the reduced FE workpiece (:mod:`clampopt.fe.reduction`) instead of the 6-DOF 
 generalised coordinates are the Craig-Bampton coordinates ``q = [u_b, eta]`` of the mesh at
 the start of the pass (passes ``1..k-1`` removed):
 
-* ``mass_matrix``: ``M_r`` at every position; ``stiffness_matrix``: the workpiece's own
-  ``K_r`` (the contact springs are added by :func:`~clampopt.model.response.pass_dynamics` at
-  each candidate's preloads, as for the rigid body);
+* ``mass_matrix``: ``M_r`` updated at each position for the material removed since the pass
+  start (:func:`mass_along_pass`); ``stiffness_matrix``: the workpiece's own ``K_r`` (the
+  contact springs are added by :func:`~clampopt.model.response.pass_dynamics` at each
+  candidate's preloads, as for the rigid body);
 * ``wrench`` (r, 3 n_c): ``d = q @ wrench`` are the contacts' local translations;
-* ``cut_maps`` (n_pos, 3, r): the workpiece's displacement at each sampled cutting point, so
-  the cutting force's generalised force is ``F @ cut_map`` and the chatter check sees the
-  workpiece's receptance at the cutting point, which varies along the pass;
+* ``cut_maps`` (n_pos, 3, r): the workpiece's displacement where the cutting force acts at
+  each sampled position (:func:`engaged_points`, the cutter's periphery), so its generalised
+  force is ``F @ cut_map`` and the chatter check sees the workpiece's receptance there, which
+  varies along the pass;
 * ``rigid_coordinates`` (n_pos, r, 6): the rigid-body motions about each position's centre of
   mass, which project the inertial loads on the restraint check's wrench;
 * ``problems``: the static problems with the workpiece's compliance between the contacts
@@ -19,7 +21,7 @@ the start of the pass (passes ``1..k-1`` removed):
   contact laws without the rigid model's series ``k_w`` (the mesh carries the workpiece's
   compliance).
 
-The cutting points are the reduction's enrichment, so the static response at every sampled
+Those points are the reduction's enrichment, so the static response at every sampled
 position is exact; the interior modes kept are ``analysis.flexible.modes``, checked against
 the frequencies the cut excites (:func:`check_retained_range`).
 
@@ -29,7 +31,8 @@ removed along the pass as for the rigid body, and so does the mass matrix, by a 
 update whose rigid-body projection is the rigid model's mass matrix at that position
 (:func:`mass_along_pass`). Not a cosmetic correction: on the pocket's first pass the stripe
 is 0.05 % of the mass, and leaving it out moves the lift-off ratio at the pass end by 1.2 %
-(a tooth harmonic close to a fixture mode amplifies the frequency shift).
+(a tooth harmonic close to a fixture mode amplifies the frequency shift). The stiffness and
+the weight's load on the mesh (``c`` of the statics) stay the pass start's.
 """
 
 from __future__ import annotations
@@ -247,6 +250,7 @@ def flexible_pass_setup(case: Case, pass_index: int, spacing_m: float | None = N
                      for m in rigid.masses)
     rigid_q = np.stack([red.rigid_body_coordinates(m.center_of_mass_m) for m in rigid.masses])
     return dataclasses.replace(
-        rigid, mass_matrix=mass_along_pass(red, rigid.masses, rigid_q), wrench=np.broadcast_to(contact, (n_pos, r, contact.shape[1])),
-        problems=problems, generalized_force=gen, force_harmonics=spectrum[:, rigid.harmonic_index, :],
-        stiffness_matrix=red.stiffness, rigid_coordinates=rigid_q, cut_maps=cut_maps, workpiece=red)
+        rigid, mass_matrix=mass_along_pass(red, rigid.masses, rigid_q),
+        wrench=np.broadcast_to(contact, (n_pos, r, contact.shape[1])), problems=problems, generalized_force=gen,
+        force_harmonics=spectrum[:, rigid.harmonic_index, :], stiffness_matrix=red.stiffness,
+        rigid_coordinates=rigid_q, cut_maps=cut_maps, workpiece=red)

@@ -75,7 +75,7 @@ class PassSetup:
     # arrays above are (n_pos, r, r), (n_pos, r, 3 n_c), (n_pos, n_t, r), (n_pos, n_h, r)
     stiffness_matrix: np.ndarray | None = None  # (r, r) the workpiece's own stiffness (None: rigid body)
     rigid_coordinates: np.ndarray | None = None  # (n_pos, r, 6) rigid-body motions about each CoM
-    cut_maps: np.ndarray | None = None  # (n_pos, 3, r) workpiece displacement at the cutting point
+    cut_maps: np.ndarray | None = None  # (n_pos, 3, r) workpiece displacement where the cutting force acts
     workpiece: object | None = None  # clampopt.fe.reduction.ReducedWorkpiece
 
     @property
