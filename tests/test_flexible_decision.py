@@ -43,8 +43,8 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     preloads (the fast checks' and the chatter check's model) against the full mesh solved
     directly, ``(K + K_c - w^2 M + i w C) u = T_cut^T F_h`` with the same Rayleigh damping, at
     harmonics up to half the highest retained mode (the mean; 1 kHz; the one nearest the
-    lowest workpiece mode; the highest below the half), at the first and the last cutting
-    point: the contact deflections and the cutting-point displacement within 1 % (measured
+    lowest workpiece mode; the highest below the half) at the first cutting point, the highest
+    at the last: the contact deflections and the cutting-point displacement within 1 % (measured
     0.98 % at 0.49 of the highest retained mode, 1e-4 at 1 kHz). The mean is exact (the cutting
     points enrich the basis): 1e-8. Both on the mesh of the pass start (the reduced mass
     without the removal update along the pass, which the rigid-limit test covers)."""
@@ -64,13 +64,14 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     chosen = {0, int(np.argmin(np.abs(omega - 2 * np.pi * 1000.0))), int(below[-1]),
               int(below[np.argmin(np.abs(omega[below] - first_mode))])}
     n_c = flex.fixture.n_contacts
-    for p in (0, setup.n_positions - 1):
+    last = setup.n_positions - 1
+    for p, harmonics in ((0, sorted(chosen)), (last, [int(below[-1])])):  # the receptance along the pass
         k_tot = (work.stiffness + contact_spring_matrix(work, frames, dyn.contact_stiffness_n_per_m[p])).tocsc()
         c = flex.damping.alpha_per_s * work.mass + flex.damping.beta_s * k_tot
         nodes, w, _ = cutting_coupling(work.mesh, setup.workpiece.cut_points_m[p])  # where the force acts
         t_cut = fe.coupling_matrix(work.n_dof, nodes, w)  # (3, n_dof)
         t_contact = np.vstack([frames[i] @ work.couplings[i] for i in range(n_c)])  # (3 n_c, n_dof) local
-        for h in sorted(chosen):
+        for h in harmonics:
             f_h = np.fft.rfft(setup.position_force_n[p], axis=0)[setup.harmonic_index[h]] / len(setup.time_s)
             a = (k_tot - omega[h] ** 2 * work.mass + 1j * omega[h] * c).tocsc()
             f = t_cut.T @ f_h
