@@ -16,8 +16,7 @@ from clampopt.checks.stability import PassEvaluator
 from clampopt.cli import main
 from clampopt.fe import mesh as fe
 from clampopt.fe.decision import engaged_points, flexible_pass_setup, reduced_workpiece, rigid_laws_case
-from clampopt.fe.mesh import cutting_coupling
-from clampopt.fe.reduction import reduce_workpiece
+from clampopt.fe.reduction import point_coupling, reduce_workpiece
 from clampopt.fe.workpiece import contact_spring_matrix, flexible_workpiece
 from clampopt.io.config import modified
 from clampopt.model.response import harmonic_response, pass_dynamics, pass_setup, point_map, static_along_pass
@@ -68,8 +67,7 @@ def test_pass_response_matches_a_direct_solve_of_the_full_mesh(flex, setup):
     for p, harmonics in ((0, sorted(chosen)), (last, [int(below[-1])])):  # the receptance along the pass
         k_tot = (work.stiffness + contact_spring_matrix(work, frames, dyn.contact_stiffness_n_per_m[p])).tocsc()
         c = flex.damping.alpha_per_s * work.mass + flex.damping.beta_s * k_tot
-        nodes, w, _ = cutting_coupling(work.mesh, setup.workpiece.cut_points_m[p])  # where the force acts
-        t_cut = fe.coupling_matrix(work.n_dof, nodes, w)  # (3, n_dof)
+        t_cut = point_coupling(work.mesh, setup.workpiece.cut_points_m[p])  # (3, n_dof) where the force acts
         t_contact = np.vstack([frames[i] @ work.couplings[i] for i in range(n_c)])  # (3 n_c, n_dof) local
         for h in harmonics:
             f_h = np.fft.rfft(setup.position_force_n[p], axis=0)[setup.harmonic_index[h]] / len(setup.time_s)
@@ -250,3 +248,24 @@ def test_modal_damping_follows_the_strain_energy(flex, setup):
     np.testing.assert_allclose(zeta_red[:6], zeta_full[:6], rtol=1e-4)  # fixture modes: 95 % in the contacts
     np.testing.assert_allclose(zeta_red[6:8], zeta_full[6:8], rtol=0.08)  # the part's first two: 5 % measured
     assert zeta_red.min() < 0.5 * flex.damping.ratio(2 * np.pi * full.frequencies_hz).min()  # part modes: less damped
+
+
+def test_engaged_point_is_the_arc_centroid_on_the_periphery(flex, setup):
+    """Where the force acts, closed forms of the tooth-angle convention (docs/model.md 1.5: phi
+    from +y_p towards the feed +x_p): a full slot [0, pi] puts it one radius ahead along the
+    feed; the exit quarter [pi/2, pi] of down milling half-way between the feed and -y_p; two
+    arcs symmetric about +x_p (a slot split by a thin rib) ahead along the feed as well."""
+    from clampopt.model.response import position_frame
+    from clampopt.toolpath.source import Engagement
+
+    radius = 0.5 * flex.cutting.diameter_m
+    frame = position_frame(flex, setup, 0)  # rows x_p, y_p, z_p
+    cases = {((0.0, np.pi),): frame[0],
+             ((np.pi / 2, np.pi),): (frame[0] - frame[1]) / np.sqrt(2),
+             ((0.2, 1.0), (np.pi - 1.0, np.pi - 0.2)): frame[0]}
+    for arcs, direction in cases.items():
+        eng = tuple(Engagement(np.array(arcs), 0.005, 1e-4) for _ in range(setup.n_positions))
+        pts = engaged_points(flex, dataclasses.replace(setup, engagement=eng))
+        np.testing.assert_allclose(pts - setup.tool_position_m, np.tile(radius * direction, (setup.n_positions, 1)),
+                                   atol=1e-12)
+    assert np.all(setup.workpiece.cut_offsets_m == 0.0)  # the example's points lie on its material

@@ -11,7 +11,7 @@ from typing import NoReturn, Optional
 import numpy as np
 import typer
 
-from clampopt.fe.workpiece import FlexibleInputError
+from clampopt.fe import FlexibleInputError
 from clampopt.io.config import ConfigError, ConfigWarning, load_config
 from clampopt.io.results import output_set
 from clampopt.model.case import Case

@@ -47,7 +47,8 @@ from pathlib import Path
 import numpy as np
 
 from clampopt.fe.reduction import ReducedWorkpiece, reduce_workpiece
-from clampopt.fe.workpiece import FlexibleInputError, flexible_workpiece
+from clampopt.fe import FlexibleInputError
+from clampopt.fe.workpiece import flexible_workpiece
 from clampopt.model.case import Case
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.response import PassSetup, pass_setup
@@ -148,7 +149,7 @@ def reduced_workpiece(case: Case, pass_index: int, cut_points_m) -> ReducedWorkp
     return red.with_density(density)
 
 
-def excited_frequency_hz(case: Case, setup: PassSetup) -> float:
+def excited_frequency_hz(setup: PassSetup) -> float:
     """The highest frequency of the cutting force's harmonics kept in the response."""
     return float(setup.spindle_omega_rad_per_s * np.max(setup.harmonic_index) / (2 * np.pi))
 
@@ -157,7 +158,7 @@ def check_retained_range(case: Case, red: ReducedWorkpiece, setup: PassSetup) ->
     """Raise :class:`ReductionRangeError` when the highest interior mode the reduction
     retains lies below the highest harmonic of the cutting force the response keeps: a
     workpiece mode in the excited range would be missing from the decision."""
-    top = excited_frequency_hz(case, setup)
+    top = excited_frequency_hz(setup)
     if red.highest_retained_hz < top:
         raise ReductionRangeError(
             f"analysis.flexible.modes = {case.analysis.flexible.modes}: the reduced workpiece keeps its modes up to "

@@ -42,6 +42,7 @@ import scipy.sparse as sp
 
 from clampopt.fe import mesh as fe
 from clampopt.fe.mesh import cutting_coupling
+from clampopt.model.response import point_map
 
 #: relative size (of the largest, in the mass norm) below which an enrichment direction is
 #: taken as already in the basis
@@ -159,11 +160,7 @@ class ReducedWorkpiece:
         (translations x, y, z; small rotations about x, y, z): ``u_b = T r``, ``eta = 0``
         (exact: module docstring)."""
         out = np.zeros((self.size, 6))
-        c = np.asarray(about_m, float)
-        for i, x in enumerate(self.contact_points_m):
-            arm = x - c
-            out[3 * i:3 * i + 3, :3] = np.eye(3)
-            out[3 * i:3 * i + 3, 3:] = -_skew(arm)  # theta x arm
+        out[:self.n_boundary] = point_map(self.contact_points_m - np.asarray(about_m, float)).reshape(-1, 6)
         return out
 
     def static_compliance(self, frames, gravity_m_per_s2: float) -> tuple[np.ndarray, np.ndarray]:
@@ -185,9 +182,7 @@ class ReducedWorkpiece:
         # S + scale B B^T is regular; on the complement of B its inverse is S^+
         proj = np.eye(nb) - basis @ basis.T
         s_plus = proj @ np.linalg.inv(s + scale * basis @ basis.T) @ proj
-        rot = np.zeros((nb, nb))
-        for i, r in enumerate(np.asarray(frames, float)):
-            rot[3 * i:3 * i + 3, 3 * i:3 * i + 3] = r
+        rot = self.contact_map(frames).reshape(nb, -1)[:, :nb]  # block-diagonal frames R
         weight = (self.mass @ rig[:, 2])[:nb] * -float(gravity_m_per_s2)  # Psi^T b
         c_mat = rot @ s_plus @ rot.T
         return 0.5 * (c_mat + c_mat.T), rot @ (s_plus @ weight)
@@ -202,11 +197,6 @@ class ReducedWorkpiece:
         return replace(self, mass=self.mass * f, interior_frequencies_hz=self.interior_frequencies_hz / np.sqrt(f),
                        highest_retained_hz=self.highest_retained_hz / np.sqrt(f),
                        density_kg_per_m3=float(density_kg_per_m3))
-
-
-def _skew(v) -> np.ndarray:
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def point_coupling(mesh: fe.HexMesh, point_m) -> sp.csr_matrix:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from clampopt.fe import FlexibleInputError
 from clampopt.fe import mesh as fe
 from clampopt.model.case import Case
 from clampopt.model.dynamics import Modes
@@ -38,12 +39,6 @@ class FlexibleWorkpiece:
     @property
     def n_dof(self) -> int:
         return self.mesh.n_dof
-
-
-class FlexibleInputError(ValueError):
-    """An input the FE workpiece cannot represent (a contact patch on no surface of the mesh,
-    a cutting point off the mesh, a reduction short of the excited frequencies); the message
-    names the setting. (A contact on material the tool path removes is refused at load.)"""
 
 
 def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = None,
