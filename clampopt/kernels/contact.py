@@ -54,11 +54,18 @@ def series_root_near(approach_m, kappa, lin, p_guess_n):
     decreases monotonically from there: the same root to the same relative step, in 1-2
     iterations instead of 5-7 when the force changes little. ``s`` itself is returned because
     the tangential stiffness needs ``P^(-1/3)``: no cube root is taken for it."""
+    return series_root_warm(approach_m, kappa, lin, np.cbrt(p_guess_n) if p_guess_n > 0.0 else 0.0)
+
+
+@njit(cache=True)
+def series_root_warm(approach_m, kappa, lin, s_guess):
+    """:func:`series_root_near` from ``s_guess = P_guess^(1/3)`` itself (``<= 0``: the cold
+    start): the integrator keeps the last step's root, so no cube root is taken."""
     if approach_m <= 0.0:
         return 0.0
-    if lin <= 0.0 or p_guess_n <= 0.0:
+    if lin <= 0.0 or s_guess <= 0.0:
         return _cold_root(approach_m, kappa, lin)
-    return _newton_cube_root(approach_m, kappa, lin, np.cbrt(p_guess_n))
+    return _newton_cube_root(approach_m, kappa, lin, s_guess)
 
 
 @njit(cache=True)

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from clampopt.kernels.contact import series_force, series_normal_force_reference, series_root_near
+from clampopt.kernels.contact import series_force, series_normal_force_reference, series_root_warm
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
@@ -131,12 +131,27 @@ def no_regeneration(n_c: int = 0) -> RegenSystem:
 
 @njit(cache=True)
 def contact_forces(d, d_prev, cp, state, out):
-    """Local contact forces at local displacements d (3 n_c) from d_prev.
+    """Local contact forces at local displacements d (3 n_c) from d_prev, Newton's method
+    for each Hertz law warm-started from ``out.p`` (the previous forces).
 
     Modes TANGENTIAL_ELASTIC, TANGENTIAL_SECANT and TANGENTIAL_PRELOAD use ``Q = q_ref - k_t
     u_t`` (``k_t`` at the current P; at the static preload ``k_pre`` for TANGENTIAL_PRELOAD
     where that is non-zero); TANGENTIAL_INCREMENTAL updates the force ``q_t`` itself,
     ``Q_trial = Q_n - k_t(P) dd``."""
+    root = np.zeros(out.p.shape[0])
+    for i in range(root.shape[0]):
+        if out.p[i] > 0.0:
+            root[i] = np.cbrt(out.p[i])
+    _contact_forces(d, d_prev, cp, state, out, root)
+
+
+@njit(cache=True)
+def _contact_forces(d, d_prev, cp, state, out, root_prev):
+    """:func:`contact_forces` with the previous forces' cube roots ``root_prev`` (n_c,; 0 for
+    none), updated in place: the integrator's form, which takes no cube root for the warm
+    start, none for a force clamp after its first step and none for a linear law without a
+    power-law tangential term. The tangential compliance ``c = c0 P^(-1/3) + c1`` is formed
+    once and multiplies (``u_t = (q_ref - Q) c``), one division a direction for ``k_t = 1/c``."""
     q_ref, u_t, q_t = state.q_ref, state.u_t, state.q_t
     x, inel, slip = out.x, out.inel, out.slip
     mode = cp.tangential_mode
@@ -150,15 +165,19 @@ def contact_forces(d, d_prev, cp, state, out):
         inel[j + 1] = 0.0
         inel[j + 2] = 0.0
         slip[i] = 0.0
+        power = cp.c0[i] != 0.0  # k_t needs P^(-1/3)
         if cp.force_clamp[i]:
             p = cp.clamp_force[i]
-            root = np.cbrt(p) if p > 0.0 else 0.0
+            if power and root_prev[i] <= 0.0 and p > 0.0:
+                root_prev[i] = np.cbrt(p)
+            root = root_prev[i]
             inel[j + 2] = dz
         elif cp.kappa[i] == 0.0:  # a linear law
             p = series_force(cp.delta[i] - d[j + 2], 0.0, cp.lin[i])
-            root = np.cbrt(p) if p > 0.0 else 0.0
+            root = np.cbrt(p) if power and p > 0.0 else 0.0
         else:  # a Hertz law: P^(1/3) is what Newton's method solves for
-            root = series_root_near(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], out.p[i])
+            root = series_root_warm(cp.delta[i] - d[j + 2], cp.kappa[i], cp.lin[i], root_prev[i])
+            root_prev[i] = root
             p = root * root * root
         out.p[i] = p
         if p <= 0.0:
@@ -179,10 +198,14 @@ def contact_forces(d, d_prev, cp, state, out):
         if mode == TANGENTIAL_PRELOAD and cp.k_pre[i, 0] > 0.0:
             kx = cp.k_pre[i, 0]
             ky = cp.k_pre[i, 1]
+            cx = 1.0 / kx
+            cy = 1.0 / ky
         else:
-            soft = cp.c0[i] / root
-            kx = 1.0 / (soft + cp.c1[i, 0])
-            ky = 1.0 / (soft + cp.c1[i, 1])
+            soft = cp.c0[i] / root if power else 0.0
+            cx = soft + cp.c1[i, 0]
+            cy = soft + cp.c1[i, 1]
+            kx = 1.0 / cx
+            ky = 1.0 / cy
         if mode == TANGENTIAL_INCREMENTAL:
             tx = q_t[i, 0] - kx * dx
             ty = q_t[i, 1] - ky * dy
@@ -195,8 +218,8 @@ def contact_forces(d, d_prev, cp, state, out):
             f = cap / norm
             nx = tx * f
             ny = ty * f
-            sx = (nx - tx) / kx
-            sy = (ny - ty) / ky
+            sx = (nx - tx) * cx
+            sy = (ny - ty) * cy
             inel[j] = sx
             inel[j + 1] = sy
             slip[i] = math.sqrt(sx * sx + sy * sy)
@@ -204,8 +227,8 @@ def contact_forces(d, d_prev, cp, state, out):
             ty = ny
         q_t[i, 0] = tx
         q_t[i, 1] = ty
-        u_t[i, 0] = (q_ref[i, 0] - tx) / kx
-        u_t[i, 1] = (q_ref[i, 1] - ty) / ky
+        u_t[i, 0] = (q_ref[i, 0] - tx) * cx
+        u_t[i, 1] = (q_ref[i, 1] - ty) * cy
         x[j] = tx
         x[j + 1] = ty
         x[j + 2] = p
@@ -271,8 +294,10 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     force = np.zeros(n_dof)
     rhs = np.zeros(n_dof)
     vn = np.zeros(n_dof)
+    root = np.zeros(n_c)  # P^(1/3) of the last step: Newton's warm start (0: the cold start)
     for i in range(n_c):
         p_prev[i] = p_init[i]
+    inv_dt = 1.0 / dt
     n_load = load.shape[0]
     # regenerative cut: tool modes, the relative displacement over one revolution (ring buffer)
     n_m = rg.tool_dir.shape[0]
@@ -294,7 +319,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             for a in range(n_dof):
                 s += wrench[a, k] * q[a]
             d[k] = s
-        contact_forces(d, d_prev, cp, state, out)
+        _contact_forces(d, d_prev, cp, state, out, root)
         scale = 1.0
         if ramp_steps > 0 and n < ramp_steps:
             scale = n / ramp_steps
@@ -352,7 +377,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
         # damping acts at n: extrapolate (second order)
         moving = False  # any inelastic rate (slip, separation, a force clamp's stroke)
         for k in range(n3):
-            rate[k] = (1.5 * inel[k] - 0.5 * inel_prev[k]) / dt
+            rate[k] = (1.5 * inel[k] - 0.5 * inel_prev[k]) * inv_dt
             inel_prev[k] = inel[k]
             if rate[k] != 0.0:
                 moving = True
