@@ -17,7 +17,8 @@ from clampopt.checks.stability import PassEvaluator
 from clampopt.cli import main
 from clampopt.io.config import modified
 from clampopt.kernels.nonlinear import NonlinearStepping, NonlinearSystem, TangentialState, ContactParams
-from clampopt.kernels.nonlinear import integrate_contact_nonlinear, integrate_contact_nonlinear_reference
+from clampopt.kernels.nonlinear import integrate_contact_nonlinear
+from clampopt.kernels.nonlinear_reference import integrate_contact_nonlinear_reference
 from clampopt.runs.optimize import optimize_options, run_optimize
 
 from .conftest import POCKET, variant, write_config

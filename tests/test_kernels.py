@@ -13,8 +13,8 @@ from clampopt.kernels.chatter import (FDMap, SDMap, expm, expm_reference, fd_mon
 from clampopt.kernels.contact import series_force, series_normal_force, series_normal_force_reference
 from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
 from clampopt.kernels.nonlinear import (ContactOutput, ContactParams, NonlinearStepping, NonlinearSystem,
-                                        TangentialState, contact_forces, contact_forces_reference,
-                                        integrate_contact_nonlinear, integrate_contact_nonlinear_reference)
+                                        TangentialState, contact_forces, integrate_contact_nonlinear)
+from clampopt.kernels.nonlinear_reference import contact_forces_reference, integrate_contact_nonlinear_reference
 from clampopt.kernels.restraint import (FacetLoads, InstantLP, call_instant_lp_min, instant_lp_min_reference,
                                        bounded_min_ratio, bounded_min_ratio_reference,
                                        call_bounded_min_ratio)

@@ -226,21 +226,20 @@ def test_climb_and_conventional_read_as_down_and_up():
         assert parse_config(yaml.safe_dump(d), "x.yaml").cutting.down_milling is down
 
 
-def test_flexible_model_refuses_what_the_arbiter_decides(tmp_path, capsys):
-    """The flexible workpiece decides the fast criteria; the certified criterion, --verify and
-    an uncertainty set (the arbiter's and the scenarios' rigid body) are refused, exit 2,
-    naming the setting, before any work."""
+def test_flexible_model_refuses_an_uncertainty_set(tmp_path, capsys):
+    """The flexible workpiece decides every criterion (the arbiter by mode acceleration:
+    tests/test_flexible_arbiter.py); an uncertainty set, whose scenarios perturb the rigid
+    body's inputs, is refused, exit 2, naming the setting, before any work."""
     d = yaml.safe_load(POCKET.read_text())
     d["workpiece"]["model"] = "flexible"
     cfg = write(tmp_path, d, "flex")
     unc = tmp_path / "unc.yaml"
     unc.write_text("uncertainty:\n  friction_coefficient: [0.25, 0.35]\n")
-    for cmd in (["stability", str(cfg)], ["optimize", str(cfg)],
-                ["optimize", str(cfg), "--criterion", "paper", "--verify"],
-                ["stability", str(cfg), "--criterion", "paper", "--uncertainty", str(unc)]):
+    for cmd in (["stability", str(cfg), "--criterion", "paper", "--uncertainty", str(unc)],
+                ["optimize", str(cfg), "--uncertainty", str(unc)]):
         assert main(cmd + ["--no-plots"]) == 2, cmd
         err = capsys.readouterr().err
-        assert "workpiece.model = 'flexible'" in err and "not available on the flexible workpiece" in err, err
+        assert "workpiece.model = 'flexible'" in err and "over an uncertainty set is not available" in err, err
 
 
 def _make(cfg, results, *args, check=True):

@@ -116,9 +116,10 @@ from clampopt.kernels.nonlinear import (CONE_TOLERANCE, TANGENTIAL_ELASTIC, TANG
                                        NonlinearStepping, NonlinearSystem, TangentialState, contact_forces,
                                        integrate_contact_nonlinear)
 from clampopt.checks.regeneration import DEFECT_FLOOR, regen_system, regeneration_summary, tool_omega_max_rad_per_s
+from clampopt.checks.nonlinear_flexible import modal_arbiter
 from clampopt.checks.nonlinear_result import NonlinearPassResult, NonlinearResult  # noqa: F401 (re-exported)
 from clampopt.model.case import Case
-from clampopt.model.response import PassSetup, require_rigid_setup
+from clampopt.model.response import PassSetup
 from clampopt.model.statics import StaticSolution, solve_static
 
 CLAMP_MODELS = ("locked", "force")
@@ -176,7 +177,6 @@ def _load_table(setup: PassSetup, position_index: int, steps_per_rev: int) -> np
 def _check_options(setup: PassSetup, position_index: int, clamp_model: str, tangential_model: str,
                    damping_model: str) -> tuple[int, int]:
     """Validate the model names and the position; return (position index, tangential mode)."""
-    require_rigid_setup(setup, "the nonlinear contact check")
     if clamp_model not in CLAMP_MODELS:
         raise ValueError(f"clamp_model {clamp_model!r}: use one of {CLAMP_MODELS}")
     if tangential_model not in TANGENTIAL_MODELS:
@@ -286,15 +286,20 @@ def _initial_tangential_state(static: StaticSolution, k_pre_n_per_m: np.ndarray,
     return TangentialState(q_ref0, u_t0, q_static)
 
 
-def _static_balance(cp: ContactParams, state0: TangentialState, wr: np.ndarray,
-                    gravity_wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Normal forces (N) at q = 0, the constant force (N) replacing the weight, and the residual (N)."""
+def _static_forces(cp: ContactParams, state0: TangentialState) -> tuple[np.ndarray, np.ndarray]:
+    """Local contact forces (3 n_c,) and normal forces (n_c,) at q = 0, as the kernel evaluates them."""
     n_c = cp.delta.shape[0]
-    # forces at q = 0 as this module evaluates them: they replace the weight exactly
     out0 = ContactOutput(np.zeros(3 * n_c), np.zeros(3 * n_c), np.zeros(n_c), np.zeros(n_c))
     contact_forces(np.zeros(3 * n_c), np.zeros(3 * n_c), cp,
                    TangentialState(state0.q_ref.copy(), state0.u_t.copy(), state0.q_t.copy()), out0)
-    x0, p0 = out0.x, out0.p
+    return out0.x, out0.p
+
+
+def _static_balance(cp: ContactParams, state0: TangentialState, wr: np.ndarray,
+                    gravity_wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Normal forces (N) at q = 0, the constant force (N) replacing the weight, and the residual (N)."""
+    # forces at q = 0 as this module evaluates them: they replace the weight exactly
+    x0, p0 = _static_forces(cp, state0)
     contact_wrench0 = wr @ x0
     initial_residual = contact_wrench0 + gravity_wrench
     const_force = -contact_wrench0
@@ -305,8 +310,10 @@ def _drive_table(setup: PassSetup, position_index: int, steps_per_rev: int, load
                  constant_load) -> np.ndarray:
     """The scaled periodic drive table (N, N m), one row a step, or a one-row constant load."""
     if constant_load is not None:
-        # a constant load is ramped like the cutting force: a one-row periodic table
-        return np.asarray(constant_load, float).reshape(1, 6) * load_scale
+        # a constant load is ramped like the cutting force: a one-row periodic table (a wrench
+        # about the centre of mass; on the flexible workpiece its rigid-body generalised force)
+        load = np.asarray(constant_load, float).reshape(1, 6) * load_scale
+        return load if setup.rigid_coordinates is None else load @ setup.rigid_coordinates[position_index].T
     return _load_table(setup, position_index, steps_per_rev) * load_scale
 
 
@@ -447,23 +454,29 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
         static = solve_static(problem, fc)
     m, k, c, k_c = linear_matrices(setup, p_idx, static, case.damping)
     regen_on = bool(regenerative) and constant_load is None and not setup.engagement[p_idx].in_air
-    omega_max = _omega_max_rad_per_s(m, k)
+    arb = modal_arbiter(case, setup, p_idx, static) if setup.flexible else None  # mode acceleration
+    omega_max = _omega_max_rad_per_s(m, k) if arb is None else arb.omega_max_rad_per_s
     if regen_on:
         omega_max = max(omega_max, tool_omega_max_rad_per_s(case))
     spr, dt = _time_step_s(case, setup, omega_max, steps_per_tooth_or_dt, dt_factor, steps_per_revolution,
                            per_tooth=regen_on)
     wr = np.ascontiguousarray(setup.wrench[p_idx])
-    a_vel, b_vel, v_inel_map = _velocity_update(m, k, c, k_c, wr, dt, damping_model)
-
     cp = _contact_params(case, problem.laws, static, k_c, fc, mode, clamp_model)
     state0 = _initial_tangential_state(static, cp.k_pre, tangential_model)
-    p0, const_force, initial_residual = _static_balance(cp, state0, wr, problem.gravity_wrench)
     load = _drive_table(setup, p_idx, spr, load_scale, constant_load)
 
     n_steps = n_rev * spr
     ramp_steps = int(round(ramp_revolutions * spr))
     decimate = max(1, spr // setup.generalized_force.shape[1])
     rg = regen_system(case, setup, p_idx, spr, dt, load_scale) if regen_on else None
+    if arb is None:
+        a_vel, b_vel, v_inel_map = _velocity_update(m, k, c, k_c, wr, dt, damping_model)
+        p0, const_force, initial_residual = _static_balance(cp, state0, wr, problem.gravity_wrench)
+        system, flex = NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force), None
+    else:  # the retained modes; equilibrium at q = 0 by the remainder's construction
+        x0, p0 = _static_forces(cp, state0)
+        initial_residual = problem.wrench @ x0 + problem.gravity_wrench  # the elastic forces: self-equilibrated
+        system, flex, rg = arb.kernel_terms(dt, damping_model, load, x0, rg)
     arms = _contact_arms_m(case, setup, p_idx)
     stepping = NonlinearStepping(int(n_steps), int(spr), int(ramp_steps), int(decimate), float(dt),
                                  int(transient_revolutions) if stop_at_failure else -1)
@@ -474,9 +487,7 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
             p_scale_n=np.maximum(np.abs(static.normal_force_n), 1.0),
             drift_window=int(drift_window), drift_tol_m=float(drift_tol_m),
             arm_m=float(np.max(np.linalg.norm(arms, axis=1), initial=0.0)), defect_floor_rel=DEFECT_FLOOR)
-    histories = integrate_contact_nonlinear(
-        NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load), const_force),
-        stepping, cp, state0, p0, rg)
+    histories = integrate_contact_nonlinear(system, stepping, cp, state0, p0, rg, flex)
     n_rev_done = histories[2].shape[0]  # fewer when stopped at a failure or in the steady state
     steady_stop = stop_at_steady_state and n_rev_done < n_rev
     if steady_stop:

@@ -17,8 +17,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from clampopt.kernels.contact import series_force, series_normal_force_reference, series_root_warm
-from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_reference
+from clampopt.kernels.contact import series_force, series_root_warm
+from clampopt.kernels.cutting import ToolParams, tool_force
 
 #: relative tolerance on the friction cone before a trial force counts as slipping
 #: (the static solution lies on the cone to the solver's round-off)
@@ -120,6 +120,39 @@ class RegenSystem(NamedTuple):
     tool_k: np.ndarray  # (n_m,) stiffness, N/m
     delay_steps: int  # tooth period in steps
     runout: bool  # the kinematic force is periodic over the revolution, not the tooth period
+
+
+class FlexTerms(NamedTuple):
+    """The flexible workpiece in the arbiter by mode acceleration (docs/model.md 7.5, *The
+    flexible workpiece*): the integrator's coordinates ``q`` are the retained modes ``eta`` of
+    the reduced workpiece on its linearised contacts (mass-normalised, ``K Phi = M Phi Lambda``);
+    the modes above the cut-off respond quasi-statically through the residual flexibility
+    ``R = K^-1 - Phi Lambda^-1 Phi^T``. The contacts act by their remainder over the linearised
+    law, ``n = x(d) - x0 + k_lin d`` (zero while they behave linearly), so that
+
+        eta'' + Z eta' + Lambda eta = B^T n + Phi^T g,   d = B eta + G n + W^T R g,
+
+    ``B = W^T Phi``, ``G = W^T R W``, ``g`` the cutting force. ``n`` and (regenerative) the tool
+    force enter the quasi-static part from the step before: a fixed-point iteration over the
+    steps whose factor, ``G diag(dn/dd)``, stays below one (``W^T K^-1 W <= diag(k_lin)^-1``).
+    ``active`` False: the rigid body (the contact forces themselves, no structural stiffness)."""
+
+    active: bool
+    stiffness: np.ndarray  # (n_q, n_q) Lambda, the retained modes' stiffness
+    x0: np.ndarray  # (3 n_c,) local contact forces at the static state
+    k_lin: np.ndarray  # (3 n_c,) their linearised stiffness (local), N/m
+    res_cc: np.ndarray  # (3 n_c, 3 n_c) G: contact displacement per contact remainder (residual)
+    res_load: np.ndarray  # (n_load, 3 n_c) residual contact displacement of each drive row
+    res_cf: np.ndarray  # (3 n_c, 3) residual contact displacement per tool force (pass frame)
+    res_tn: np.ndarray  # (2, 3 n_c) residual workpiece displacement at the cut per contact remainder
+    res_tf: np.ndarray  # (2, 3) ... per tool force
+    observe: np.ndarray  # (6, n_q) the rigid-body motion (about the centre of mass) of the modes
+
+
+def no_flex() -> FlexTerms:
+    """An inactive :class:`FlexTerms` (the rigid workpiece)."""
+    z2 = np.zeros((0, 0))
+    return FlexTerms(False, z2, np.zeros(0), np.zeros(0), z2, z2, z2, z2, z2, z2)
 
 
 def no_regeneration(n_c: int = 0) -> RegenSystem:
@@ -234,7 +267,7 @@ def _contact_forces(d, d_prev, cp, state, out, root_prev):
         x[j + 2] = p
 
 
-def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
+def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None, flex=None):
     """Central-difference integration from rest at q = 0 with the tangential state
     ``state0`` (copied) and normal forces ``p_init``; returns histories (q, local forces,
     decimated) and per-revolution statistics (min and max P, slip, separation events,
@@ -245,8 +278,12 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
     that one in which a contact separates (the verdict is decided);
     ``stepping.steady_transient_rev >= 0``: it stops at the end of the first revolution in
     which the periodic steady state is reached with the verdict "holds" (:func:`_steady`). The
-    outputs then cover the revolutions computed."""
-    out = _integrate(sys, stepping, cp, state0, p_init, no_regeneration() if regen is None else regen)
+    outputs then cover the revolutions computed. ``flex`` (:class:`FlexTerms`): ``q`` are the
+    flexible workpiece's retained modes; the histories and mean positions are then their
+    rigid-body motion (``flex.observe q``)."""
+    flex = no_flex() if flex is None else flex
+    rg = no_regeneration() if regen is None else regen
+    out = (_integrate_flexible if flex.active else _integrate)(sys, stepping, cp, state0, p_init, rg, flex)
     n_done = int(out[12])
     if n_done < stepping.n_steps:  # stopped early: the revolutions and history samples computed
         n_rev = (n_done + stepping.steps_per_rev - 1) // stepping.steps_per_rev
@@ -257,7 +294,20 @@ def integrate_contact_nonlinear(sys, stepping, cp, state0, p_init, regen=None):
 
 
 @njit(cache=True)
-def _integrate(sys, stepping, cp, state0, p_init, rg):
+def _integrate(sys, stepping, cp, state0, p_init, rg, fx):
+    """:func:`_loop` for the rigid body: its 6 coordinates a compile-time constant (the loops
+    unrolled: 13 % faster than a count known at run time)."""
+    return _loop(sys, stepping, cp, state0, p_init, rg, fx, 6)
+
+
+@njit(cache=True)
+def _integrate_flexible(sys, stepping, cp, state0, p_init, rg, fx):
+    """:func:`_loop` for the flexible workpiece's retained modes (:class:`FlexTerms`)."""
+    return _loop(sys, stepping, cp, state0, p_init, rg, fx, 0)
+
+
+@njit(cache=True, inline="always")
+def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
     """:func:`integrate_contact_nonlinear`'s loop. Regeneration statistics per revolution:
     the largest ``|r(t) - r(t - T)|`` (tooth-period defect, the regenerative chip offset), the
     largest ``|r(t) - r(t - T_rev)|`` (revolution defect) and the steps at which an engaged
@@ -269,18 +319,18 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     dt = stepping.dt_s
     a_vel, b_vel, wrench, v_inel_map = sys.a_vel, sys.b_vel, sys.wrench, sys.v_inel_map
     load, const_force = sys.load, sys.const_force
-    n_dof = 6
+    n_dof = n_fixed if n_fixed > 0 else a_vel.shape[0]  # 6 (rigid) or the retained modes
     n_c = cp.delta.shape[0]
     n3 = 3 * n_c
     n_rev = (n_steps + steps_per_rev - 1) // steps_per_rev
     n_hist = (n_steps + decimate - 1) // decimate
-    hist_q = np.zeros((n_hist, n_dof))
+    hist_q = np.zeros((n_hist, 6))
     hist_x = np.zeros((n_hist, n_c, 3))
     min_p = np.full((n_rev, n_c), np.inf)
     max_p = np.full((n_rev, n_c), -np.inf)
     slip_rev = np.zeros((n_rev, n_c))
     sep_rev = np.zeros((n_rev, n_c), np.int64)
-    mean_q = np.zeros((n_rev, n_dof))
+    mean_q = np.zeros((n_rev, 6))
     q = np.zeros(n_dof)
     v = np.zeros(n_dof)
     d = np.zeros(n3)
@@ -295,6 +345,8 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     rhs = np.zeros(n_dof)
     vn = np.zeros(n_dof)
     root = np.zeros(n_c)  # P^(1/3) of the last step: Newton's warm start (0: the cold start)
+    nrem = np.zeros(n3)  # flexible: the contacts' remainder over their linearised law (FlexTerms)
+    u6 = np.zeros(6)  # the rigid-body motion recorded
     for i in range(n_c):
         p_prev[i] = p_init[i]
     inv_dt = 1.0 / dt
@@ -319,10 +371,25 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             for a in range(n_dof):
                 s += wrench[a, k] * q[a]
             d[k] = s
-        _contact_forces(d, d_prev, cp, state, out, root)
         scale = 1.0
         if ramp_steps > 0 and n < ramp_steps:
             scale = n / ramp_steps
+        row = n % n_load
+        if fx.active:  # the quasi-static modes: the remainder and the tool force of the step before
+            for k in range(n3):
+                s = d[k]
+                for j in range(n3):
+                    s += fx.res_cc[k, j] * nrem[j]
+                if rg.active:
+                    for c in range(3):
+                        s += fx.res_cf[k, c] * f_tool[c]
+                else:
+                    s += scale * fx.res_load[row, k]
+                d[k] = s
+        _contact_forces(d, d_prev, cp, state, out, root)
+        if fx.active:
+            for k in range(n3):
+                nrem[k] = x[k] - fx.x0[k] + fx.k_lin[k] * d[k]
         r = n // steps_per_rev
         if rg.active:
             rx = 0.0
@@ -333,6 +400,13 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             for a in range(n_dof):
                 rx -= rg.wp_cut[0, a] * q[a]
                 ry -= rg.wp_cut[1, a] * q[a]
+            if fx.active:
+                for k in range(n3):
+                    rx -= fx.res_tn[0, k] * nrem[k]
+                    ry -= fx.res_tn[1, k] * nrem[k]
+                for c in range(3):
+                    rx -= fx.res_tf[0, c] * f_tool[c]
+                    ry -= fx.res_tf[1, c] * f_tool[c]
             r_size = math.sqrt(rx * rx + ry * ry)
             if r_size > r_max:
                 r_max = r_size
@@ -361,7 +435,6 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
                 hist_r[h, 1] = ry
                 for c in range(3):
                     hist_f[h, c] = f_tool[c]
-        row = n % n_load
         for a in range(n_dof):
             s = const_force[a]
             if rg.active:
@@ -369,8 +442,14 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
                     s += rg.force_map[a, c] * f_tool[c]
             else:
                 s += scale * load[row, a]
-            for k in range(n3):
-                s += wrench[a, k] * x[k]
+            if fx.active:
+                for k in range(n3):
+                    s += wrench[a, k] * nrem[k]
+                for b in range(n_dof):
+                    s -= fx.stiffness[a, b] * q[b]
+            else:
+                for k in range(n3):
+                    s += wrench[a, k] * x[k]
             force[a] = s
         # elastic-motion damping: add C v_inel, v_inel = K^-1 W diag(k) (inelastic rate).
         # The increments of the last two steps are rates at n - 1/2 and n - 3/2; the
@@ -403,12 +482,19 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
             if p <= 0.0 and p_prev[i] > 0.0:
                 sep_rev[r, i] += 1
             p_prev[i] = p
-        for a in range(n_dof):
-            mean_q[r, a] += q[a]
+        for a in range(6):
+            if fx.active:
+                s = 0.0
+                for b in range(n_dof):
+                    s += fx.observe[a, b] * q[b]
+                u6[a] = s
+            else:
+                u6[a] = q[a]
+            mean_q[r, a] += u6[a]
         if n % decimate == 0:
             h = n // decimate
-            for a in range(n_dof):
-                hist_q[h, a] = q[a]
+            for a in range(6):
+                hist_q[h, a] = u6[a]
             for i in range(n_c):
                 for c in range(3):
                     hist_x[h, i, c] = x[3 * i + c]
@@ -436,7 +522,7 @@ def _integrate(sys, stepping, cp, state0, p_init, rg):
     for r in range(n_rev):
         count = min(steps_per_rev, n_done - r * steps_per_rev)
         if count > 0:
-            for a in range(n_dof):
+            for a in range(6):
                 mean_q[r, a] /= count
     return (hist_q, hist_x, min_p, max_p, slip_rev, sep_rev, mean_q, tooth_defect, rev_defect, out_of_cut,
             hist_r, hist_f, n_done)
@@ -516,85 +602,3 @@ def _steady(r, s, min_p, max_p, slip_rev, sep_rev, mean_q, regen, defect, out_of
                                   or defect[r - 1] > STEADY_RATIO * defect[r - 2]):
             return False
     return True
-
-
-# --------------------------------------------------------------------------- references
-
-
-def contact_forces_reference(d, d_prev, cp: ContactParams, state: TangentialState):
-    """Numpy reference of :func:`contact_forces`, vectorised over contacts. Returns
-    (new TangentialState, ContactOutput); the inputs are not modified."""
-    dd = (np.asarray(d, float) - np.asarray(d_prev, float)).reshape(-1, 3)
-    dz_total = np.asarray(d, float).reshape(-1, 3)[:, 2]
-    p = np.where(cp.force_clamp, cp.clamp_force,
-                 series_normal_force_reference(cp.delta - dz_total, cp.kappa, cp.lin))
-    sep = p <= 0.0
-    pp = np.where(sep, 1.0, p)
-    soft = cp.c0 / np.cbrt(pp)
-    k = 1.0 / (soft[:, None] + cp.c1)
-    if cp.tangential_mode == TANGENTIAL_PRELOAD:
-        k = np.where((cp.k_pre[:, 0] > 0.0)[:, None], cp.k_pre, k)
-    if cp.tangential_mode == TANGENTIAL_INCREMENTAL:
-        trial = state.q_t - k * dd[:, :2]
-    else:
-        trial = state.q_ref - k * (state.u_t + dd[:, :2])
-    norm = np.sqrt(np.sum(trial * trial, axis=1))
-    cap = cp.mu * p
-    slipping = ~sep & (norm > cap * (1.0 + CONE_TOLERANCE))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        returned = trial * np.where(slipping, cap / norm, 1.0)[:, None]
-    slip_vec = np.where(slipping[:, None], (returned - trial) / k, 0.0)
-    q = np.where(sep[:, None], 0.0, returned)
-    q_ref = np.where(sep[:, None], 0.0, state.q_ref)
-    u_t = np.where(sep[:, None], 0.0, (q_ref - q) / k)
-    inel = np.zeros((len(p), 3))
-    inel[:, :2] = np.where(sep[:, None], dd[:, :2], slip_vec)
-    inel[:, 2] = np.where(sep | cp.force_clamp, dd[:, 2], 0.0)
-    x = np.column_stack([q, np.where(sep, 0.0, p)])
-    out = ContactOutput(x.ravel(), inel.ravel(), np.sqrt(np.sum(slip_vec**2, axis=1)), p)
-    return TangentialState(q_ref, u_t, q), out
-
-
-def integrate_contact_nonlinear_reference(sys: NonlinearSystem, stepping: NonlinearStepping, cp: ContactParams,
-                                          state0: TangentialState, regen: RegenSystem | None = None):
-    """Numpy reference of the state histories of :func:`integrate_contact_nonlinear`:
-    returns (q (n_steps, 6) and local forces (n_steps, n_c, 3) at every step); with an
-    active ``regen`` also the relative displacement (n_steps, 2) and the tool force
-    (n_steps, 3) at every step."""
-    n_steps, dt = stepping.n_steps, stepping.dt_s
-    rg = regen if regen is not None and regen.active else None
-    q, v = np.zeros(6), np.zeros(6)
-    d_prev = np.zeros(sys.wrench.shape[1])
-    inel_prev = np.zeros_like(d_prev)
-    state = state0
-    hist_q, hist_x, hist_r, hist_f = [], [], [], []
-    if rg is not None:
-        xt, vt = np.zeros(len(rg.tool_k)), np.zeros(len(rg.tool_k))
-    for n in range(n_steps):
-        d = sys.wrench.T @ q
-        state, out = contact_forces_reference(d, d_prev, cp, state)
-        scale = n / stepping.ramp_steps if n < stepping.ramp_steps else 1.0
-        if rg is None:
-            drive = scale * sys.load[n % sys.load.shape[0]]
-        else:
-            r = rg.tool_dir[:, :2].T @ xt - rg.wp_cut @ q
-            offset = r - hist_r[n - rg.delay_steps] if n >= rg.delay_steps else r
-            phase = rg.omega_rad_per_s * (n % (stepping.steps_per_rev if rg.runout else rg.delay_steps)) * dt
-            f_tool = scale * tool_force_reference(rg.tool, [phase], offset[None])[0]
-            vt = rg.tool_a * vt + rg.tool_b * (rg.tool_dir @ f_tool - rg.tool_k * xt)
-            drive = rg.force_map @ f_tool
-            hist_r.append(r)
-            hist_f.append(f_tool)
-        force = sys.const_force + drive + sys.wrench @ out.x
-        rhs = force + sys.v_inel_map @ ((1.5 * out.inel - 0.5 * inel_prev) / dt)
-        inel_prev = out.inel
-        hist_q.append(q.copy())
-        hist_x.append(out.x.reshape(-1, 3))
-        v = sys.a_vel @ v + sys.b_vel @ rhs
-        q = q + dt * v
-        d_prev = d
-        if rg is not None:
-            xt = xt + dt * vt
-    if rg is None:
-        return np.array(hist_q), np.array(hist_x)
-    return np.array(hist_q), np.array(hist_x), np.array(hist_r), np.array(hist_f)

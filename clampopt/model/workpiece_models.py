@@ -29,7 +29,10 @@ class Rigid:
 @WORKPIECE_MODELS.register("flexible", "hexahedral finite elements on the contact springs")
 class Flexible:
     name = "flexible"
-    arbiter = False
+    #: the arbiter by mode acceleration on the reduced workpiece (clampopt.checks.nonlinear_flexible)
+    arbiter = True
+    #: the robust certificate's scenarios perturb the rigid body's inputs only
+    uncertainty = False
 
     @staticmethod
     def pass_setup(case, pass_index: int, **options):

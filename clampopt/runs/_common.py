@@ -63,25 +63,22 @@ def workpiece_model(case: Case, model: str | None) -> str:
 
 def require_model(case: Case, command: str, criterion: str | None = None, nonlinear: bool = False) -> None:
     """Refuse what the workpiece model cannot decide rather than answer it silently with another
-    model (:class:`OptionError` naming the setting). The flexible workpiece (docs/model.md 4.5)
-    decides the fast criteria and chatter; the nonlinear arbiter (the certified criterion,
-    ``--verify``, ``--refine nonlinear``) integrates the rigid body only, and the robust
+    model (:class:`OptionError` naming the setting). Both workpiece models decide every
+    criterion, the certified one and the nonlinear check (``--verify``, ``--refine nonlinear``)
+    included (the flexible one by mode acceleration, docs/model.md 7.5); the robust
     certificate's scenarios are rigid-body cases."""
     from clampopt.registry import CRITERIA, WORKPIECE_MODELS
 
     model = WORKPIECE_MODELS.get(case.workpiece_model)
-    if getattr(model, "arbiter", True):
-        return
-    certified = criterion is not None and getattr(CRITERIA.get(criterion), "certified", False)
-    what = (f"the {criterion} criterion (certified by the nonlinear arbiter)" if certified
-            else "the nonlinear check (--verify / --refine nonlinear)" if nonlinear else None)
-    if what:
-        raise OptionError(
-            f"workpiece.model = {case.workpiece_model!r}: `{command}` with {what} is not available on the flexible "
-            "workpiece: the arbiter integrates the rigid body. The flexible workpiece decides the fast criteria "
-            "and chatter: use --criterion liftoff-restraint or paper (or set analysis.criterion), or set "
-            "workpiece.model: rigid for the certified answer of the rigid body")
-    if case.uncertainty is not None:
+    if not getattr(model, "arbiter", True):
+        certified = criterion is not None and getattr(CRITERIA.get(criterion), "certified", False)
+        what = (f"the {criterion} criterion (certified by the nonlinear arbiter)" if certified
+                else "the nonlinear check (--verify / --refine nonlinear)" if nonlinear else None)
+        if what:
+            raise OptionError(f"workpiece.model = {case.workpiece_model!r}: `{command}` with {what} is not "
+                              "available on this workpiece model: use a fast criterion (--criterion "
+                              "liftoff-restraint or paper)")
+    if case.uncertainty is not None and not getattr(model, "uncertainty", True):
         raise OptionError(
             f"workpiece.model = {case.workpiece_model!r}: `{command}` over an uncertainty set is not available on "
             "the flexible workpiece (its scenarios are rigid-body cases); remove the uncertainty section or "

@@ -312,8 +312,11 @@ def run_simulate(case: Case, pass_index: int | str = 1, clamp_forces_n=None, mod
     nl = None
     if nonlinear:
         from clampopt.checks.nonlinear import simulate_pass_nonlinear
+        from clampopt.registry import WORKPIECE_MODELS
 
         p.note("nonlinear contact check")
-        nl = simulate_pass_nonlinear(case, setup, forces)
+        # on the model that decides: the flexible workpiece's reduced set-up (mode acceleration)
+        nl_setup = WORKPIECE_MODELS.get(model).pass_setup(case, k) if model == "flexible" else setup
+        nl = simulate_pass_nonlinear(case, nl_setup, forces)
         p.step("nonlinear contact check")
     return SimulateRun(case, k, model, forces, setup, dyn, springs, resp, chat, fmodel, td, lobe_run, nl)
