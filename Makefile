@@ -19,8 +19,11 @@ STUDY_DIR := $(RESULTS)/$(STEM)
 # Continuation (optimizer.global_search_every, 16 in the examples): a chunk that starts on an
 # anchor pass (1, 17, 33, ...) needs nothing from the chunk before it; any other CHUNK gives the
 # same answers but a chunk then first recomputes (or reads) the passes back to its anchor.
+# 16, one anchor's passes: the -j jobs stay busy to the end (99 passes in chunks of 32 left one
+# job alone with the third chunk for a third of the thin-wall study); more, shorter chunks cost
+# a process start each (about 2 s).
 PASSES ?= all
-CHUNK ?= 32
+CHUNK ?= 16
 ifdef N_PASSES
 $(error N_PASSES is gone: the pass count comes from the config; use PASSES=A-B for a partial study)
 endif

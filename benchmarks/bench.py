@@ -204,6 +204,18 @@ def bench_nonlinear(case) -> None:
     t_st = median_ms(lambda: simulate_nonlinear(case, setup, 0, [7845, 15161], **steady), 9) / 1e3
     res = simulate_nonlinear(case, setup, 0, [7845, 15161], **steady)
     print(f"  the search's check, stopped at the periodic steady state ({res.revolutions} revolutions): {t_st:7.3f} s")
+    # the flexible workpiece (mode acceleration, docs/model.md 7.5): the thin-walled frame's first position
+    from clampopt.model.workpiece_models import decision_setup
+
+    thin = load_config(ROOT / "configs" / "thin-wall.yaml")
+    fs = decision_setup(thin, 1)
+    forces = [216.0, 316.0, 242.0, 89.0]  # its certified first-pass answer
+    simulate_nonlinear(thin, fs, 0, forces)  # JIT warm-up
+    t_fx = median_ms(lambda: simulate_nonlinear(thin, fs, 0, forces), 9) / 1e3
+    res = simulate_nonlinear(thin, fs, 0, forces)
+    print(f"nonlinear contact simulation on the flexible thin wall, one position, {res.revolutions} revolutions "
+          f"({res.revolutions * res.steps_per_revolution} steps of {res.dt_s * 1e6:.2f} us, "
+          f"{fs.stiffness_matrix.shape[0]} reduced coordinates): {t_fx:7.3f} s")
 
 
 def timed(fn, *args, **kwargs):

@@ -104,7 +104,7 @@ optimizer:
   seed: 0
 
 analysis:
-  criterion: liftoff-restraint       # the flexible workpiece decides the fast criteria (the arbiter is rigid-body)
+  criterion: nonlinear               # certified: the arbiter on the reduced FE workpiece (docs/model.md 7.5)
   sample_spacing_mm: 17              # 9 positions along a 136 mm pass
   steps_per_tooth: 64
   harmonics: 8                       # tooth harmonics, up to 5.8 kHz: the reduction keeps modes above it

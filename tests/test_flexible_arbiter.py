@@ -161,3 +161,15 @@ def test_stability_certifies_on_the_flexible_workpiece(tmp_path, pocket_dict, fl
     out = capsys.readouterr().out
     assert code == (0 if direct.stable and not any(r.regeneration.chatters for r in direct.results) else 3), out
     assert "nonlinear" in out
+
+
+def test_margins_and_scenarios_check_the_flexible_workpiece(flex):
+    """The margins' brackets and the robust scenarios run the deciding check on the
+    configuration's workpiece model: on the flexible one its reduced set-up, not the rigid
+    body's (which answered the thin wall's margins before this was fixed)."""
+    from clampopt.model.uncertainty import Scenario
+    from clampopt.study.robust import DecidingCheck
+
+    for certified, criterion in ((True, "nonlinear"), (False, "liftoff-restraint")):
+        chk = DecidingCheck(flex, 1, criterion, certified)._check(Scenario(cutting_factor=1.1))
+        assert chk.setup.flexible

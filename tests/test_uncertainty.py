@@ -174,3 +174,16 @@ def test_a_stiffer_contact_scenario_raises_every_fixture_frequency_by_its_square
     f[SEARCHED.index("density")] = 1.1
     heavy = frequencies(perturbed(weightless, Scenario(factors=tuple(f))))
     assert heavy == pytest.approx(frequencies(weightless) / np.sqrt(1.1), rel=1e-6)
+
+
+def test_a_sensitivity_without_a_holding_force_is_said_in_words():
+    """An input whose 10 % rise leaves no clamp force up to 20 x holding (the thin wall's
+    spindle-mode frequency: the mode moves onto a lobe that chatters at any clamping) is
+    said as such, not as "+inf", and ranked first."""
+    from clampopt.study.margins import AnswerMargins
+
+    m = AnswerMargins("nonlinear", 1.03, False, 0.971, {"friction_coefficient": -0.65,
+                                                          "spindle_frequency": float("inf")}, 10, 1.0)
+    text = m.lines()[1]
+    assert "inf" not in text
+    assert text.split(": ", 1)[1].startswith("spindle_frequency: +10 % holds at no force up to x20")

@@ -500,6 +500,8 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
                            initial_residual_n=initial_residual,
                            regeneration=None if rg is None else regeneration_summary(case, rg, histories,
                                                                                      transient_revolutions))
+    if arb is not None:
+        result = replace(result, retained_modes=arb.n_modes, reduced_size=arb.n_total, cutoff_hz=arb.cutoff_hz)
     if steady_stop and not result.separated and not result.stable:
         # a steady-state exit whose verdict does not hold on what was computed: the full run decides
         return simulate_nonlinear(case, setup, position_index, fc, revolutions, steps_per_tooth_or_dt, drift_tol_m,

@@ -4,7 +4,8 @@ nonlinear contacts by mode acceleration.
 
 The reduced workpiece's own modes reach far above anything the cut excites (81 coordinates
 of the thin-wall example: 4.2 kHz to 210 kHz on its contacts), and most of its compliance at
-the contacts lies in the high ones (modes up to 64 kHz carry 49 % of it, up to 16 kHz 35 %):
+the contacts lies in the high ones (modes up to 64 kHz carry 49 % of it, up to 16 kHz 35 %;
+docs/model.md 7.5):
 central differences on every coordinate would need steps of 0.15 us, and truncated modes
 alone would stiffen every contact by a factor of two or more. So the modes of the
 workpiece on its contacts linearised at the static state, ``K Phi = M Phi Lambda`` with
@@ -84,11 +85,11 @@ class ModalArbiter:
                                  np.zeros(self.n_modes))
         z2, z23 = np.zeros((2, 3)), np.zeros((2, res_cc.shape[0]))
         if rg is None or not rg.active:
-            flex = FlexTerms(True, np.diag(self.omega2), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
+            flex = FlexTerms(True, self.omega2.copy(), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
                              np.ascontiguousarray(load @ rw), np.zeros((res_cc.shape[0], 3)), z23, z2,
                              np.ascontiguousarray(self.observe @ self.phi))
             return system, flex, rg
-        flex = FlexTerms(True, np.diag(self.omega2), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
+        flex = FlexTerms(True, self.omega2.copy(), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
                          np.zeros((1, res_cc.shape[0])), np.ascontiguousarray(rw.T @ rg.force_map),
                          np.ascontiguousarray(rg.wp_cut @ rw), np.ascontiguousarray(rg.wp_cut @ self.residual
                                                                                      @ rg.force_map),

@@ -51,6 +51,11 @@ class NonlinearResult:
     initial_residual_n: np.ndarray  # (6,) weight + static contact wrench as evaluated here
     convergence: dict | None = field(default=None)
     regeneration: object | None = field(default=None)  # Regeneration (None: kinematic drive, no regenerative chip)
+    #: the flexible workpiece (docs/model.md 7.5): modes integrated, of the reduced model's
+    #: coordinates, and the cut-off above which they respond quasi-statically (0, 0, nan: rigid)
+    retained_modes: int = 0
+    reduced_size: int = 0
+    cutoff_hz: float = float("nan")
 
     @property
     def chatters(self) -> bool:

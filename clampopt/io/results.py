@@ -438,6 +438,11 @@ def write_nonlinear(parent: h5py.Group, res, setup, name: str = "nonlinear") -> 
     first = res.results[0]
     put(g, "dt_s", first.dt_s, "s")
     put(g, "revolutions", first.revolutions, "1")
+    if first.retained_modes:  # the flexible workpiece by mode acceleration (docs/model.md 7.5)
+        put(g, "retained_modes", np.array([r.retained_modes for r in res.results]), "1",
+            "(n_pos,) modes integrated, of reduced_size; those above cutoff_hz quasi-static")
+        put(g, "reduced_size", first.reduced_size, "1")
+        put(g, "cutoff_hz", first.cutoff_hz, "Hz")
     g.attrs["clamp_model"] = first.clamp_model
     g.attrs["tangential_model"] = first.tangential_model
     g.attrs["damping_model"] = first.damping_model

@@ -138,7 +138,7 @@ class FlexTerms(NamedTuple):
     ``active`` False: the rigid body (the contact forces themselves, no structural stiffness)."""
 
     active: bool
-    stiffness: np.ndarray  # (n_q, n_q) Lambda, the retained modes' stiffness
+    stiffness: np.ndarray  # (n_q,) Lambda, the retained modes' stiffness (their a_vel, b_vel: diagonal)
     x0: np.ndarray  # (3 n_c,) local contact forces at the static state
     k_lin: np.ndarray  # (3 n_c,) their linearised stiffness (local), N/m
     res_cc: np.ndarray  # (3 n_c, 3 n_c) G: contact displacement per contact remainder (residual)
@@ -152,7 +152,7 @@ class FlexTerms(NamedTuple):
 def no_flex() -> FlexTerms:
     """An inactive :class:`FlexTerms` (the rigid workpiece)."""
     z2 = np.zeros((0, 0))
-    return FlexTerms(False, z2, np.zeros(0), np.zeros(0), z2, z2, z2, z2, z2, z2)
+    return FlexTerms(False, np.zeros(0), np.zeros(0), np.zeros(0), z2, z2, z2, z2, z2, z2)
 
 
 def no_regeneration(n_c: int = 0) -> RegenSystem:
@@ -445,8 +445,7 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
             if fx.active:
                 for k in range(n3):
                     s += wrench[a, k] * nrem[k]
-                for b in range(n_dof):
-                    s -= fx.stiffness[a, b] * q[b]
+                s -= fx.stiffness[a] * q[a]  # the modes' Lambda: diagonal
             else:
                 for k in range(n3):
                     s += wrench[a, k] * x[k]
@@ -466,11 +465,15 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
                 for k in range(n3):
                     s += v_inel_map[a, k] * rate[k]
             rhs[a] = s
-        for a in range(n_dof):
-            s = 0.0
-            for b in range(n_dof):
-                s += a_vel[a, b] * v[b] + b_vel[a, b] * rhs[b]
-            vn[a] = s
+        if fx.active:  # mass-normalised modes, modal damping: diagonal
+            for a in range(n_dof):
+                vn[a] = a_vel[a, a] * v[a] + b_vel[a, a] * rhs[a]
+        else:
+            for a in range(n_dof):
+                s = 0.0
+                for b in range(n_dof):
+                    s += a_vel[a, b] * v[b] + b_vel[a, b] * rhs[b]
+                vn[a] = s
         # statistics of the state at step n
         for i in range(n_c):
             p = p_now[i]

@@ -92,7 +92,7 @@ def integrate_contact_nonlinear_reference(sys: NonlinearSystem, stepping: Nonlin
         if fx is None:
             force = sys.const_force + drive + sys.wrench @ out.x
         else:
-            force = sys.const_force + drive + sys.wrench @ remainder - fx.stiffness @ q
+            force = sys.const_force + drive + sys.wrench @ remainder - fx.stiffness * q
         rhs = force + sys.v_inel_map @ ((1.5 * out.inel - 0.5 * inel_prev) / dt)
         inel_prev = out.inel
         hist_q.append(q.copy() if fx is None else fx.observe @ q)

@@ -9,6 +9,8 @@ import html
 import h5py
 import numpy as np
 
+from clampopt.study.margins import STEP
+
 
 def _s(ds) -> str:
     v = ds[()]
@@ -35,7 +37,8 @@ def margins_section(pass_files, table) -> tuple[str, dict[str, str], list[str]]:
                     names = [n.decode() if isinstance(n, bytes) else str(n) for n in m["sensitivity_inputs"][()]]
                     vals = np.asarray(m["sensitivity"][()], float)
                     i = int(np.argmax(np.abs(vals)))
-                    sens = f"{names[i]} {vals[i]:+.2f}"
+                    sens = (f"{names[i]} {vals[i]:+.2f}" if np.isfinite(vals[i])
+                            else f"{names[i]}: +{100 * STEP:g} % holds at no force")
             over = worst = "—"
             if r is not None:
                 verified = bool(r["verified"][()])

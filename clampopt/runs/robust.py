@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from clampopt.checks.stability import uncapped
-from clampopt.model.response import pass_setup
+from clampopt.model.workpiece_models import decision_setup
 from clampopt.model.uncertainty import SEARCHED, Scenario
 from clampopt.registry import CRITERIA
 from clampopt.study.robust import (MAX_ROUNDS, DecidingCheck, RobustRecord, ScenarioEvaluator, evaluator_member,
@@ -126,7 +126,7 @@ def _on_nominal(case, k, o, run, record, certified, crit):
     stable = bool(run.result.stable and record.verified and margins.stable)
     result = replace(run.result, margins=margins, stable=stable,
                      message=run.result.message or record.message)
-    return replace(run, case=case, setup=pass_setup(uncapped(case), k), result=result, robust=record)
+    return replace(run, case=case, setup=decision_setup(uncapped(case), k), result=result, robust=record)
 
 
 __all__ = ["run_robust", "input_names"]

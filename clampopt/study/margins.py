@@ -38,6 +38,9 @@ REL_TOL = 0.01
 MAX_FACTOR = 8.0
 #: relative rise of an input for its sensitivity
 STEP = 0.10
+#: a holding scale is searched up to this factor of the clamp forces (above: inf, "holds at no
+#: force": e.g. a spindle mode moved onto a lobe that chatters whatever the clamping)
+HOLDING_SCALE_MAX = 20.0
 #: the inputs a sensitivity is given for (configuration names)
 SENSITIVITY_INPUTS = ("friction_coefficient", "cutting_coefficients", *SEARCHED)
 
@@ -69,7 +72,9 @@ class AnswerMargins:
         if self.sensitivity:
             ranked = sorted(self.sensitivity.items(), key=lambda kv: -abs(kv[1]))
             out.append("sensitivity of ||F|| (% per % of the input): "
-                       + ", ".join(f"{n} {v:+.2f}" for n, v in ranked))
+                       + ", ".join(f"{n} {v:+.2f}" if np.isfinite(v) else
+                                   f"{n}: +{100 * STEP:g} % holds at no force up to x{HOLDING_SCALE_MAX:g}"
+                                   for n, v in ranked))
         return out
 
 
@@ -104,14 +109,15 @@ def _walk(holds_at, start_holds: bool, up: bool, limit: float) -> tuple[float, f
 
 
 def _holding_scale(holds, sc: Scenario, f: np.ndarray, holds_at_one: bool | None = None) -> float:
-    """The smallest scale ``s`` with ``holds(sc, s F)``, to :data:`REL_TOL` (inf above 20, 0.05
-    when it holds down to there); ``holds_at_one``: the verdict at ``s = 1`` if known."""
+    """The smallest scale ``s`` with ``holds(sc, s F)``, to :data:`REL_TOL` (inf above
+    :data:`HOLDING_SCALE_MAX`, 0.05 when it holds down to there); ``holds_at_one``: the verdict
+    at ``s = 1`` if known."""
     holds_at = lambda s: holds(sc, s * f)  # noqa: E731
     one = holds_at(1.0) if holds_at_one is None else holds_at_one
     if one:  # down to the first failing scale
         a, b = _walk(holds_at, True, up=False, limit=0.05)
         return a if b is None else _bracket(holds_at, b, a, rising=False)
-    a, b = _walk(holds_at, False, up=True, limit=20.0)
+    a, b = _walk(holds_at, False, up=True, limit=HOLDING_SCALE_MAX)
     return float("inf") if b is None else _bracket(holds_at, a, b, rising=False)
 
 

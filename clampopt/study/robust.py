@@ -31,7 +31,7 @@ import numpy as np
 
 from clampopt.checks.stability import PassEvaluator
 from clampopt.model.case import Case
-from clampopt.model.response import pass_setup
+from clampopt.model.workpiece_models import decision_setup
 from clampopt.model.statics import StaticInfeasibleError
 from clampopt.model.uncertainty import SEARCHED, Scenario, UncertaintySet, perturbed
 from clampopt.study.certify import halton
@@ -170,7 +170,7 @@ def oracle_member(case: Case, k: int, scenario: Scenario) -> Member:
     from clampopt.study.oracle import NonlinearOracle
 
     c = scenario_case(case, scenario)
-    return Member(scenario, c, NonlinearOracle(c, pass_setup(c, k)))
+    return Member(scenario, c, NonlinearOracle(c, decision_setup(c, k)))
 
 
 class DecidingCheck:
@@ -194,7 +194,7 @@ class DecidingCheck:
             if self.certified:
                 from clampopt.study.oracle import NonlinearOracle
 
-                oracle = NonlinearOracle(c, pass_setup(c, self.k), steady_exit=self.steady_exit)
+                oracle = NonlinearOracle(c, decision_setup(c, self.k), steady_exit=self.steady_exit)
                 if self.active is not None:
                     oracle.seed_active(self.active)
                 self._checks[sc] = oracle
