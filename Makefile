@@ -49,6 +49,8 @@ $(STAMP): pyproject.toml
 	  -o $(VENV)/warmup/simulate.h5 > /dev/null 2>&1
 	$(BIN)/clampopt stability configs/pocket-gcode.yaml --pass first --no-plots \
 	  -o $(VENV)/warmup/stability.h5 > /dev/null 2>&1 || [ $$? -eq 3 ]
+	CLAMPOPT_CACHE_DIR=off $(BIN)/clampopt stability configs/thin-wall.yaml --pass first \
+	  --clamp-forces 216,316,242,89 --no-plots -o $(VENV)/warmup/flexible.h5 > /dev/null 2>&1 || [ $$? -eq 3 ]
 	touch $(STAMP)
 
 # the whole suite (CI); test-fast leaves out the tests marked slow (pyproject.toml). Both run

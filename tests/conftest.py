@@ -90,6 +90,27 @@ def certified_first_pass(pocket):
     return setup, certify(pocket, setup, 1000.0, 64000.0, start_n=[2008.0, 9595.0])
 
 
+#: the pocket on the flexible workpiece, coarse (50 mm elements, three positions a pass): the
+#: flexible decision's and arbiter's tests
+COARSE_FLEXIBLE = {"workpiece": {"model": "flexible"}, "analysis": {"flexible": {"element_size_mm": 50.0},
+                                                                    "sample_spacing_mm": 100.0}}
+
+
+@pytest.fixture(scope="session")
+def flex(pocket):
+    from clampopt.io.config import modified
+
+    return modified(pocket, COARSE_FLEXIBLE)
+
+
+@pytest.fixture(scope="session")
+def flex_setup(flex):
+    """The coarse flexible pocket's first pass, reduced (clampopt.fe.decision)."""
+    from clampopt.fe.decision import flexible_pass_setup
+
+    return flexible_pass_setup(flex, 1)
+
+
 def variant(base: dict, edit) -> dict:
     """A deep copy of a config dict changed by ``edit(d)``."""
     d = copy.deepcopy(base)

@@ -23,24 +23,20 @@ from clampopt.kernels.nonlinear_reference import integrate_contact_nonlinear_ref
 from clampopt.model.response import pass_dynamics, pass_setup, point_map, steady_response
 from clampopt.model.statics import solve_static
 
+from .conftest import COARSE_FLEXIBLE
+
 FORCES = np.array([7845.0, 15316.0])
-COARSE = {"workpiece": {"model": "flexible"}, "analysis": {"flexible": {"element_size_mm": 50.0},
-                                                           "sample_spacing_mm": 100.0}}
 
 
 @pytest.fixture(scope="module")
-def flex(pocket):
-    return modified(pocket, COARSE)
-
-
-@pytest.fixture(scope="module")
-def setup(flex):
-    return flexible_pass_setup(flex, 1)
+def setup(flex_setup):
+    return flex_setup  # the coarse flexible pocket (tests/conftest.py)
 
 
 def _with_modulus(case, factor):
     mat = case.material
-    return dataclasses.replace(case, material=dataclasses.replace(mat, youngs_modulus_pa=mat.youngs_modulus_pa * factor))
+    stiffer = dataclasses.replace(mat, youngs_modulus_pa=mat.youngs_modulus_pa * factor)
+    return dataclasses.replace(case, material=stiffer)
 
 
 @pytest.mark.parametrize("regenerative", [False, True])
@@ -151,7 +147,7 @@ def test_stability_certifies_on_the_flexible_workpiece(tmp_path, pocket_dict, fl
     3 otherwise), where it used to be refused."""
     d = yaml.safe_load(yaml.safe_dump(pocket_dict))
     d["workpiece"]["model"] = "flexible"
-    d["analysis"].update(COARSE["analysis"])
+    d["analysis"].update(COARSE_FLEXIBLE["analysis"])
     cfg = tmp_path / "flex.yaml"
     cfg.write_text(yaml.safe_dump(d))
     forces = FORCES * 1.5

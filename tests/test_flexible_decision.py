@@ -15,25 +15,18 @@ import yaml
 from clampopt.checks.stability import PassEvaluator
 from clampopt.cli import main
 from clampopt.fe import mesh as fe
-from clampopt.fe.decision import engaged_points, flexible_pass_setup, reduced_workpiece, rigid_laws_case
+from clampopt.fe.decision import engaged_points, reduced_workpiece, rigid_laws_case
 from clampopt.fe.reduction import point_coupling, reduce_workpiece
 from clampopt.fe.workpiece import contact_spring_matrix, flexible_workpiece
 from clampopt.io.config import modified
 from clampopt.model.response import harmonic_response, pass_dynamics, pass_setup, point_map, static_along_pass
 
 FORCES = np.array([7845.0, 15316.0])
-COARSE = {"workpiece": {"model": "flexible"}, "analysis": {"flexible": {"element_size_mm": 50.0},
-                                                           "sample_spacing_mm": 100.0}}
 
 
 @pytest.fixture(scope="module")
-def flex(pocket):
-    return modified(pocket, COARSE)
-
-
-@pytest.fixture(scope="module")
-def setup(flex):
-    return flexible_pass_setup(flex, 1)
+def setup(flex_setup):
+    return flex_setup  # the coarse flexible pocket (tests/conftest.py)
 
 
 @pytest.mark.slow

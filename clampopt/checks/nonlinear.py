@@ -3,7 +3,9 @@
 The rigid workpiece (6 DOF ``q = (u, theta)`` about the centre of mass at one sampled tool
 position, docs/model.md Section 1 and 4) is integrated in time on NONLINEAR contacts, starting from the
 static clamping state (docs/model.md Section 3) and driven by the kinematic cutting force of that
-position. The check holds when no contact separates after the entry transient and the
+position. The flexible workpiece (a flexible set-up, :mod:`clampopt.checks.nonlinear_flexible`) is
+integrated the same way in its retained modes, the modes above them quasi-static (docs/model.md
+7.5, *The flexible workpiece*). The check holds when no contact separates after the entry transient and the
 workpiece's mean position stops drifting.
 
 Model (the choices the specification leaves open are marked *)
@@ -97,10 +99,10 @@ already counts as separated.
 
 Limits: small rotations and displacements (contact points and moment arms stay where
 they are: gross slip is detected, not followed far; a drifting result is reliable as a
-verdict, its positions after millimetres of drift are not), a rigid workpiece, no
-regenerative chip (the kinematic force of a chatter-free cut, as in the steady route), a
-reference-state elastic tangential spring rather than the full Mindlin-Deresiewicz load-history
-dependence, no actuator stiffness or force-control bandwidth for the clamps.
+verdict, its positions after millimetres of drift are not), the flexible workpiece's modes
+above the cut-off quasi-static, a reference-state elastic tangential spring rather than the
+full Mindlin-Deresiewicz load-history dependence, no actuator stiffness or force-control
+bandwidth for the clamps.
 """
 
 from __future__ import annotations
