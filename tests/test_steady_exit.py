@@ -11,7 +11,7 @@ import pytest
 from clampopt.checks.nonlinear import simulate_nonlinear
 from clampopt.io.config import load_config
 from clampopt.kernels.contact import series_force, series_root_near
-from clampopt.kernels.nonlinear import STEADY_MARGIN
+from clampopt.kernels.steady import STEADY_MARGIN
 from clampopt.model.response import pass_setup
 from tests.conftest import ROOT
 

@@ -440,7 +440,7 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     first revolution after the transient in which a contact separates (the verdict is
     decided; the result then covers the revolutions computed: the search's oracle).
     ``stop_at_steady_state``: stop as soon as the periodic steady state is reached with the
-    verdict "holds" (:func:`~clampopt.kernels.nonlinear._steady`: no separation since the
+    verdict "holds" (:func:`~clampopt.kernels.steady._steady`: no separation since the
     transient, each contact's slip a revolution settled or dying out, min / max P changing by
     at most 1 % of the static force and contracting, drift below a tenth of its tolerance, the
     regenerative defect decaying; docs/model.md 7.5); the drift is then
