@@ -34,6 +34,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg
 
+from clampopt.checks.regeneration import tool_omega_max_rad_per_s
 from clampopt.kernels.nonlinear import FlexTerms, NonlinearSystem, RegenSystem
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup, modal_damping_ratio
@@ -102,8 +103,6 @@ class ModalArbiter:
 def excited_hz(case: Case, setup: PassSetup) -> float:
     """The highest frequency the cut excites: its top kept harmonic, or the fastest
     spindle-tool mode (the regenerative chip's vibration)."""
-    from clampopt.checks.regeneration import tool_omega_max_rad_per_s
-
     top = setup.spindle_omega_rad_per_s * float(np.max(setup.harmonic_index)) / (2 * np.pi)
     return max(top, tool_omega_max_rad_per_s(case) / (2 * np.pi))
 
