@@ -454,10 +454,14 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     problem = setup.problems[p_idx]
     if static is None:
         static = solve_static(problem, fc)
-    m, k, c, k_c = linear_matrices(setup, p_idx, static, case.damping)
     regen_on = bool(regenerative) and constant_load is None and not setup.engagement[p_idx].in_air
-    arb = modal_arbiter(case, setup, p_idx, static) if setup.flexible else None  # mode acceleration
-    omega_max = _omega_max_rad_per_s(m, k) if arb is None else arb.omega_max_rad_per_s
+    if setup.flexible:  # mode acceleration on the reduced workpiece (its own modes and damping)
+        arb, k_c = modal_arbiter(case, setup, p_idx, static), static.stiffness_n_per_m
+        omega_max = arb.omega_max_rad_per_s
+    else:
+        arb = None
+        m, k, c, k_c = linear_matrices(setup, p_idx, static, case.damping)
+        omega_max = _omega_max_rad_per_s(m, k)
     if regen_on:
         omega_max = max(omega_max, tool_omega_max_rad_per_s(case))
     spr, dt = _time_step_s(case, setup, omega_max, steps_per_tooth_or_dt, dt_factor, steps_per_revolution,

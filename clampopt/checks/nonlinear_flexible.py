@@ -84,20 +84,18 @@ class ModalArbiter:
         res_cc = np.ascontiguousarray(self.wrench.T @ rw)
         system = NonlinearSystem(a_vel, b_vel, wr, v_inel_map, np.ascontiguousarray(load @ self.phi),
                                  np.zeros(self.n_modes))
-        z2, z23 = np.zeros((2, 3)), np.zeros((2, res_cc.shape[0]))
-        if rg is None or not rg.active:
-            flex = FlexTerms(True, self.omega2.copy(), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
-                             np.ascontiguousarray(load @ rw), np.zeros((res_cc.shape[0], 3)), z23, z2,
-                             np.ascontiguousarray(self.observe @ self.phi))
-            return system, flex, rg
-        flex = FlexTerms(True, self.omega2.copy(), x0.copy(), self.k_lin_n_per_m.copy(), res_cc,
-                         np.zeros((1, res_cc.shape[0])), np.ascontiguousarray(rw.T @ rg.force_map),
-                         np.ascontiguousarray(rg.wp_cut @ rw), np.ascontiguousarray(rg.wp_cut @ self.residual
-                                                                                     @ rg.force_map),
-                         np.ascontiguousarray(self.observe @ self.phi))
-        modal_rg = rg._replace(wp_cut=np.ascontiguousarray(rg.wp_cut @ self.phi),
-                               force_map=np.ascontiguousarray(self.phi.T @ rg.force_map))
-        return system, flex, modal_rg
+        n3 = res_cc.shape[0]
+        if rg is not None and rg.active:  # the tool force's and the remainder's quasi-static parts at the cut and the contacts
+            res_load, res_cf = np.zeros((1, n3)), rw.T @ rg.force_map
+            res_tn, res_tf = rg.wp_cut @ rw, rg.wp_cut @ self.residual @ rg.force_map
+            rg = rg._replace(wp_cut=np.ascontiguousarray(rg.wp_cut @ self.phi),
+                             force_map=np.ascontiguousarray(self.phi.T @ rg.force_map))
+        else:  # the drive table's quasi-static part at the contacts
+            res_load, res_cf, res_tn, res_tf = load @ rw, np.zeros((n3, 3)), np.zeros((2, n3)), np.zeros((2, 3))
+        contig = np.ascontiguousarray
+        flex = FlexTerms(True, self.omega2.copy(), x0.copy(), self.k_lin_n_per_m.copy(), res_cc, contig(res_load),
+                         contig(res_cf), contig(res_tn), contig(res_tf), contig(self.observe @ self.phi))
+        return system, flex, rg
 
 
 def excited_hz(case: Case, setup: PassSetup) -> float:

@@ -16,8 +16,6 @@ from clampopt.registry import WORKPIECE_MODELS
 @WORKPIECE_MODELS.register("rigid", "rigid body on the contact springs (6 DOF)")
 class Rigid:
     name = "rigid"
-    #: the nonlinear arbiter (certified criterion, --verify, --refine) integrates this model
-    arbiter = True
 
     @staticmethod
     def pass_setup(case, pass_index: int, **options):
@@ -29,9 +27,8 @@ class Rigid:
 @WORKPIECE_MODELS.register("flexible", "hexahedral finite elements on the contact springs")
 class Flexible:
     name = "flexible"
-    #: the arbiter by mode acceleration on the reduced workpiece (clampopt.checks.nonlinear_flexible)
-    arbiter = True
-    #: the robust certificate's scenarios perturb the rigid body's inputs only
+    #: the robust certificate's scenarios perturb the rigid body's inputs only (the arbiter runs
+    #: on it by mode acceleration: clampopt.checks.nonlinear_flexible)
     uncertainty = False
 
     @staticmethod

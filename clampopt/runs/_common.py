@@ -66,18 +66,12 @@ def require_model(case: Case, command: str, criterion: str | None = None, nonlin
     model (:class:`OptionError` naming the setting). Both workpiece models decide every
     criterion, the certified one and the nonlinear check (``--verify``, ``--refine nonlinear``)
     included (the flexible one by mode acceleration, docs/model.md 7.5); the robust
-    certificate's scenarios are rigid-body cases."""
-    from clampopt.registry import CRITERIA, WORKPIECE_MODELS
+    certificate's scenarios perturb the rigid body's inputs, so a model without ``uncertainty``
+    refuses a set. ``criterion`` and ``nonlinear`` are the command's request, kept for the
+    callers' one call."""
+    from clampopt.registry import WORKPIECE_MODELS
 
     model = WORKPIECE_MODELS.get(case.workpiece_model)
-    if not getattr(model, "arbiter", True):
-        certified = criterion is not None and getattr(CRITERIA.get(criterion), "certified", False)
-        what = (f"the {criterion} criterion (certified by the nonlinear arbiter)" if certified
-                else "the nonlinear check (--verify / --refine nonlinear)" if nonlinear else None)
-        if what:
-            raise OptionError(f"workpiece.model = {case.workpiece_model!r}: `{command}` with {what} is not "
-                              "available on this workpiece model: use a fast criterion (--criterion "
-                              "liftoff-restraint or paper)")
     if case.uncertainty is not None and not getattr(model, "uncertainty", True):
         raise OptionError(
             f"workpiece.model = {case.workpiece_model!r}: `{command}` over an uncertainty set is not available on "
