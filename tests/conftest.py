@@ -126,3 +126,28 @@ def write_config(tmp_path: Path, d: dict, name: str = "case.yaml") -> Path:
     p = tmp_path / name
     p.write_text(yaml.safe_dump(d))
     return p
+
+
+@pytest.fixture(scope="session")
+def shoulder(tmp_path_factory):
+    """The example with a pocket open on three sides (x = +-150, y = 150) as (stripes case,
+    the same cut as the stripe generator's program, folder): the generator's idealisation
+    (every stripe at the configured radial depth, no walls) is exact there, so the exported
+    program must reproduce it. On the closed pocket of configs/pocket.yaml the generator's
+    cutter overlaps the walls (docs/gcode.md)."""
+    from clampopt.toolpath.stripes import stripe_program
+
+    d = yaml.safe_load(POCKET.read_text())
+    d["tool_path"]["pocket"] = {"lower_mm": [-150, -50, 0], "upper_mm": [150, 150, 150]}
+    root = tmp_path_factory.mktemp("shoulder")
+    (root / "stripes.yaml").write_text(yaml.safe_dump(d))
+    stripes = load_config(root / "stripes.yaml")
+    program = stripe_program(stripes)
+    d.pop("tool_path")
+    for key in ("feed_rate_mm_per_s", "axial_depth_mm", "radial_depth_mm", "milling"):
+        d["cutting"].pop(key)
+    d["gcode"] = {"program": "stripes.nc", "program_zero_mm": [0, 0, 0],
+                  "safe_box_mm": {"lower_mm": [-200, -200, -150], "upper_mm": [200, 200, 200]}}
+    (root / "stripes.nc").write_text(program)
+    (root / "gcode.yaml").write_text(yaml.safe_dump(d))
+    return stripes, load_config(root / "gcode.yaml"), root

@@ -18,7 +18,6 @@ from clampopt.model.geometry import Box
 from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.gcode import GcodeError, parse_program
 from clampopt.toolpath.passes import build_gcode_tool_path
-from clampopt.toolpath.stripes import stripe_program
 
 from .conftest import POCKET
 
@@ -252,28 +251,6 @@ def test_make_reads_the_pass_count_from_the_program(tmp_path, capsys):
 # --------------------------------------------------------------------------- cross-check
 
 
-@pytest.fixture(scope="module")
-def shoulder(tmp_path_factory):
-    """The example with a pocket open on three sides (x = +-150, y = 150): the stripe
-    generator's idealisation (every stripe at the configured radial depth, no walls) is exact
-    there, so the exported program must reproduce it. On the closed pocket of
-    configs/pocket.yaml the generator's cutter overlaps the walls (docs/gcode.md)."""
-    d = yaml.safe_load(POCKET.read_text())
-    d["tool_path"]["pocket"] = {"lower_mm": [-150, -50, 0], "upper_mm": [150, 150, 150]}
-    root = tmp_path_factory.mktemp("shoulder")
-    (root / "stripes.yaml").write_text(yaml.safe_dump(d))
-    stripes = load_config(root / "stripes.yaml")
-    program = stripe_program(stripes)
-    d.pop("tool_path")
-    for key in ("feed_rate_mm_per_s", "axial_depth_mm", "radial_depth_mm", "milling"):
-        d["cutting"].pop(key)
-    d["gcode"] = {"program": "stripes.nc", "program_zero_mm": [0, 0, 0],
-                  "safe_box_mm": {"lower_mm": [-200, -200, -150], "upper_mm": [200, 200, 200]}}
-    (root / "stripes.nc").write_text(program)
-    (root / "gcode.yaml").write_text(yaml.safe_dump(d))
-    return stripes, load_config(root / "gcode.yaml"), root
-
-
 def test_exported_program_reproduces_the_generators_mass_properties(shoulder):
     stripes, gcode, _ = shoulder
     assert gcode.tool_path.n_passes == stripes.tool_path.n_passes == 480
@@ -369,10 +346,8 @@ def test_every_command_runs_on_a_program(tmp_path, capsys):
         code = main([argv[0], str(cfg)] + argv[1:])
         assert code in (0, 3, 4), argv  # 4: the full slot of pass 1 chatters at 5 mm (a result)
     assert main(["simulate", str(cfg), "--time-domain"]) == 2
-    assert main(["simulate", str(cfg), "--model", "flexible"]) == 2
-    assert main(["modal", str(cfg), "--workpiece-stiffness", "fe"]) == 2
     err = capsys.readouterr().err
-    assert "--time-domain follows the stripe generator" in err and "rigid workpiece" in err and "Traceback" not in err
+    assert "--time-domain follows the stripe generator" in err and "Traceback" not in err
 
 
 @pytest.mark.slow

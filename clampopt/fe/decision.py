@@ -48,7 +48,7 @@ import numpy as np
 
 from clampopt.fe.reduction import ReducedWorkpiece, reduce_workpiece
 from clampopt.fe import FlexibleInputError
-from clampopt.fe.workpiece import flexible_workpiece
+from clampopt.fe.workpiece import flexible_workpiece, mesh_breaks
 from clampopt.model.case import Case
 from clampopt.model.dynamics import mass_matrix
 from clampopt.model.response import PassSetup, pass_setup
@@ -58,7 +58,7 @@ from clampopt.model.statics import static_problem
 CACHE_SIZE = 8
 _CACHE: "OrderedDict[str, ReducedWorkpiece]" = OrderedDict()
 #: the cached form's version: a change of the reduction or of its fields makes new keys
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 
 
 class ReductionRangeError(FlexibleInputError):
@@ -75,7 +75,9 @@ def rigid_laws_case(case: Case) -> Case:
 
 def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> str:
     """Digest of what the reduction depends on, the density aside
-    (:meth:`ReducedWorkpiece.with_density`), of the format of the cached form and of the code
+    (:meth:`ReducedWorkpiece.with_density`): the block, the mesh's grid lines, the material
+    removed before the pass (:meth:`~clampopt.model.removal.RemovedBoxes.token`), the
+    contacts, the elastic constants, the FE settings and the enrichment points; of the format of the cached form and of the code
     that computes it (clampopt's, SciPy's and NumPy's versions: an upgrade makes new keys; the
     cache is never evicted, delete the folder to reclaim it)."""
     import scipy
@@ -84,9 +86,13 @@ def _key(case: Case, pass_index: int, cut_points_m: np.ndarray) -> str:
 
     an = case.analysis.flexible
     mat = case.material  # the elastic constants: density scales exactly, damping and yield do not enter
-    geometry = repr((dataclasses.replace(case.workpiece, density_kg_per_m3=1.0), case.fixture.positions_m.tobytes(),
+    block = case.workpiece.block
+    removal = case.workpiece.tool_path.removed_before(pass_index).token()  # the material gone: boxes or a Z-map
+    geometry = repr((block.lower_m.tobytes(), block.upper_m.tobytes(),
+                     mesh_breaks(case, pass_index, an.patch_half_size_m, an.element_size_m),
+                     hashlib.sha256(removal).hexdigest(), case.fixture.positions_m.tobytes(),
                      case.fixture.frames.tobytes(), mat.youngs_modulus_pa, mat.poisson_ratio, an,
-                     int(pass_index), np.ascontiguousarray(cut_points_m, float).tobytes(), CACHE_FORMAT,
+                     np.ascontiguousarray(cut_points_m, float).tobytes(), CACHE_FORMAT,
                      __version__, scipy.__version__, np.__version__))
     return hashlib.sha256(geometry.encode()).hexdigest()
 

@@ -133,7 +133,13 @@ def remove_elements(mesh: HexMesh, boxes_m) -> tuple[HexMesh, np.ndarray]:
     drop = np.zeros(mesh.n_elements, dtype=bool)
     for lower, upper in boxes_m:
         drop |= np.all((c >= np.asarray(lower)) & (c <= np.asarray(upper)), axis=1)
-    cells = mesh.cells[~drop]
+    return remove_elements_where(mesh, drop)
+
+
+def remove_elements_where(mesh: HexMesh, drop) -> tuple[HexMesh, np.ndarray]:
+    """Delete the elements where ``drop`` (n_elements,) is true; renumber nodes (see
+    :func:`remove_elements`)."""
+    cells = mesh.cells[~np.asarray(drop, bool)]
     used = np.zeros(mesh.n_nodes, dtype=bool)
     used[cells] = True
     old_to_new = np.full(mesh.n_nodes, -1, dtype=np.int64)

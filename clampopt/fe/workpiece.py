@@ -1,9 +1,10 @@
 """Flexible (finite-element) workpiece on its contact springs (docs/model.md Section 4; the
 paper's workpiece FEM, Section 2.1.2).
 
-The block is meshed with 8-node hexahedra (``clampopt.mesh``), aligned with the pocket
-outline and with the boundary of the region removed before the pass, so that deleting the
-elements whose centres lie in the removed region reproduces the exact removed volume. Each contact
+The block is meshed with 8-node hexahedra (``clampopt.mesh``), aligned with the planes of the
+material removed before the pass (:mod:`clampopt.model.removal`: the stripe generator's boxes,
+a program's Z-map levels), so that deleting the elements more than half inside the removed
+region reproduces the removed volume, exactly for boxes. Each contact
 spring (Hertz and element in series, linearised at the static preload; no ``k_w``, since the
 mesh carries the workpiece's compliance) is attached to the surface nodes of a square patch
 through a distributing coupling ``u_c = T_i u``: its stiffness adds
@@ -35,6 +36,9 @@ class FlexibleWorkpiece:
     element_size_m: float
     patch_half_size_m: float
     density_kg_per_m3: float = float("nan")  # of the mass matrix
+    #: the mesh's volume over the exact in-process workpiece's, minus 1 (0 for stripes; a
+    #: program's rounded corners and ramps, by elements more than half removed)
+    volume_error: float = 0.0
 
     @property
     def n_dof(self) -> int:
@@ -43,18 +47,14 @@ class FlexibleWorkpiece:
 
 def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = None,
                 element_size_m: float | None = None) -> tuple:
-    """Grid lines through the pocket outline, the boundaries of the region removed before
-    pass ``k`` (its level's planes and its stripe's edge), the contact points and the edges
-    of their patches, so that the deleted elements reproduce the removed volume exactly and
-    every contact patch spans at least 3 x 3 surface nodes (a distributed, not a point, load);
-    with ``element_size_m``, also planes that put ``analysis.flexible.wall_elements`` elements
-    through each wall and the floor of the pocket thinner than that many elements."""
-    tp = case.workpiece.tool_path
-    breaks = [set(), set(), set()]
-    boxes = [tp.pocket] + [tp.stripe_box(j) for j in sorted({max(pass_index - 1, 1), pass_index})]
-    for box in boxes:
-        for axis in range(3):
-            breaks[axis].update([box.lower_m[axis], box.upper_m[axis]])
+    """Grid lines through the planes of the material removed before and by pass ``k`` and of
+    the finished part (the tool path's ``mesh_planes``: the pocket's and the stripes' faces, a
+    program level's floor and footprint), the contact points and the edges of their patches,
+    so that the deleted elements reproduce the removed volume (exactly for boxes) and every
+    contact patch spans at least 3 x 3 surface nodes (a distributed, not a point, load); with
+    ``element_size_m``, also planes that put ``analysis.flexible.wall_elements`` elements
+    through each wall and the floor of the finished part thinner than that many elements."""
+    breaks = [set(planes) for planes in case.workpiece.tool_path.mesh_planes(pass_index)]
     block = case.workpiece.block
     for p in case.fixture.positions_m:
         for axis in range(3):
@@ -63,7 +63,7 @@ def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = N
                 for v in (p[axis] - patch_half_size_m, p[axis] + patch_half_size_m):
                     if block.lower_m[axis] < v < block.upper_m[axis]:
                         breaks[axis].add(v)
-    if element_size_m:  # the pocket's walls and floor: at least wall_elements through them
+    if element_size_m:  # the finished part's walls and floor: at least wall_elements through them
         n_wall = case.analysis.flexible.wall_elements
         for axis in range(3):
             for a, b in wall_intervals(case, axis):
@@ -74,28 +74,35 @@ def mesh_breaks(case: Case, pass_index: int, patch_half_size_m: float | None = N
 
 
 def wall_intervals(case: Case, axis: int) -> list[tuple[float, float]]:
-    """The pocket's walls (and floor) across ``axis``: the material between a face of the
-    block and the parallel face of the pocket, where the pocket does not reach the face."""
-    block, pocket = case.workpiece.block, case.workpiece.tool_path.pocket
-    out = []
-    if pocket.lower_m[axis] > block.lower_m[axis] + 1e-9:
-        out.append((float(block.lower_m[axis]), float(pocket.lower_m[axis])))
-    if pocket.upper_m[axis] < block.upper_m[axis] - 1e-9:
-        out.append((float(pocket.upper_m[axis]), float(block.upper_m[axis])))
-    return out
+    """The finished part's walls (and floor) across ``axis``: the material between a face of
+    the block and the parallel face of a slab removed (the pocket; a program level's
+    footprint, :meth:`~clampopt.model.removal.RemovedHeightField.slabs`), where the slab does
+    not reach the face."""
+    block, tp = case.workpiece.block, case.workpiece.tool_path
+    out = set()
+    for slab in tp.removed_before(tp.n_passes + 1).slabs():
+        if slab.lower_m[axis] > block.lower_m[axis] + 1e-9:
+            out.add((float(block.lower_m[axis]), float(slab.lower_m[axis])))
+        if slab.upper_m[axis] < block.upper_m[axis] - 1e-9:
+            out.add((float(slab.upper_m[axis]), float(block.upper_m[axis])))
+    return sorted(out)
 
 
 def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None = None,
                        patch_half_size_m: float | None = None) -> FlexibleWorkpiece:
-    """Build the FE workpiece at the start of pass ``k`` (passes ``1..k-1`` deleted)."""
+    """Build the FE workpiece at the start of pass ``k`` (passes ``1..k-1`` deleted: the
+    elements more than half removed, :mod:`clampopt.model.removal`)."""
     an = case.analysis.flexible
     h = element_size_m if element_size_m is not None else an.element_size_m
     half = patch_half_size_m if patch_half_size_m is not None else an.patch_half_size_m
     block = case.workpiece.block
     mesh = fe.box_mesh(block.lower_m, block.upper_m, h, mesh_breaks(case, pass_index, half, h))
-    removed = case.workpiece.tool_path.removed_boxes(pass_index)
-    if removed:
-        mesh, _ = fe.remove_elements(mesh, [(b.lower_m, b.upper_m) for b in removed])
+    removal = case.workpiece.tool_path.removed_before(pass_index)
+    corners = mesh.points_m[mesh.cells]  # (n_el, 8, 3)
+    lower, upper = corners.min(axis=1), corners.max(axis=1)
+    exact = block.volume_m3 - removal.removed_volume_m3()
+    mesh, _ = fe.remove_elements_where(mesh, removal.removed_fraction(lower, upper) > 0.5)
+    volume_error = float(mesh.element_volumes_m3().sum() / exact - 1.0)
     mat = case.material
     k = fe.assemble_stiffness(mesh, mat.youngs_modulus_pa, mat.poisson_ratio)
     m = fe.assemble_mass(mesh, mat.density_kg_per_m3)
@@ -108,7 +115,8 @@ def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None
                 f"contact {name} at {np.round(p * 1e3, 3).tolist()} mm: no surface of the mesh of pass {pass_index} "
                 f"under its patch (analysis.flexible.patch_half_size_mm = {half * 1e3:g}): {exc}") from None
         couplings.append(fe.coupling_matrix(mesh.n_dof, nodes, weights))
-    return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half, float(mat.density_kg_per_m3))
+    return FlexibleWorkpiece(mesh, k.tocsr(), m.tocsr(), tuple(couplings), h, half, float(mat.density_kg_per_m3),
+                             volume_error)
 
 
 def contact_spring_matrix(work: FlexibleWorkpiece, frames: np.ndarray, contact_stiffness_n_per_m) -> sp.csr_matrix:

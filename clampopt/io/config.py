@@ -43,7 +43,7 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
     except OSError as exc:
         raise ConfigError(source, [ConfigIssue("gcode.program", program,
                                                f"cannot read the program: {exc.strerror or exc}")]) from None
-    issues = program_work_issues(case)
+    issues = program_work_issues(case) + program_contact_issues(cfg, case)
     if issues:
         raise ConfigError(source, issues)
     return case
@@ -64,6 +64,26 @@ def program_work_issues(case: Case) -> list[ConfigIssue]:
                         f"the program's longest pass ({longest * 1e3:.0f} mm) sampled at it has {n_pos:,} positions, "
                         f"over the limit {MAX_SAMPLES_PER_PASS:,} (MAX_SAMPLES_PER_PASS); use a spacing of at least "
                         f"{longest * 1e3 / (MAX_SAMPLES_PER_PASS - 1):.3g} mm or gcode.passes: moves")]
+
+
+def program_contact_issues(cfg, case: Case) -> list[ConfigIssue]:
+    """Contacts on material the program removes (known once it is read; the stripe
+    generator's pocket is checked with the configuration): the solid just inside the contact
+    point, along its inward normal, must be left in the finished part's Z-map."""
+    finished = case.tool_path.removed_before(case.tool_path.n_passes + 1)
+    index = {c.name: i for i, c in enumerate(cfg.fixture.contacts)}
+    issues = []
+    for name, p, n in zip(case.fixture.names, case.fixture.positions_m, case.fixture.normals):
+        probe = p + np.asarray(n) * 1e-4
+        height = finished.height_at_m(probe[:2])
+        if probe[2] >= height:
+            i = index[name]
+            issues.append(ConfigIssue(
+                f"fixture.contacts[{i}].position_mm", list(cfg.fixture.contacts[i].position_mm),
+                f"lies on material the program removes (the finished part's top there is at z = {height * 1e3:.2f} mm, "
+                f"below the contact's {p[2] * 1e3:.2f} mm): the element would lose its support; place it on "
+                "material the program leaves"))
+    return issues
 
 
 def _validate(data: dict, source: str) -> ConfigSpec:

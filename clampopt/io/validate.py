@@ -81,13 +81,8 @@ def _geometry_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
 
 
 def _gcode_issues(cfg: ConfigSpec) -> list[ConfigIssue]:
-    """A G-code tool path: the rigid workpiece only (the FE mesh follows the stripe generator's
-    boxes), one runout value per flute."""
+    """A G-code tool path: one runout value per flute."""
     issues = []
-    if WORKPIECE_MODELS.canonical(cfg.workpiece.model) != "rigid":
-        issues.append(ConfigIssue("workpiece.model", cfg.workpiece.model,
-                                  "a G-code tool path is evaluated on the rigid workpiece (the finite-element mesh "
-                                  "follows the stripe generator's removed boxes): use rigid"))
     if cfg.tool.runout_mm is not None and len(cfg.tool.runout_mm) != cfg.tool.flutes:
         issues.append(ConfigIssue("tool.runout_mm", cfg.tool.runout_mm, f"one value per flute ({cfg.tool.flutes})"))
     return issues

@@ -14,27 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clampopt.model.box import Box  # noqa: F401  (re-exported: the geometry's box)
+from clampopt.model.removal import RemovedBoxes
+
 AXES = {"x": 0, "y": 1, "z": 2}
-
-
-@dataclass(frozen=True)
-class Box:
-    """Axis-aligned box ``lower_m <= r <= upper_m`` (m)."""
-
-    lower_m: np.ndarray
-    upper_m: np.ndarray
-
-    @property
-    def size_m(self) -> np.ndarray:
-        return self.upper_m - self.lower_m
-
-    @property
-    def volume_m3(self) -> float:
-        return float(np.prod(self.size_m))
-
-    def contains(self, point_m, tol_m: float = 0.0) -> bool:
-        p = np.asarray(point_m, float)
-        return bool(np.all(p >= self.lower_m - tol_m) and np.all(p <= self.upper_m + tol_m))
 
 
 def box_moments(lower_m, upper_m):
@@ -229,6 +212,17 @@ class ToolPath:
             if part is not None:
                 boxes.append(part)
         return boxes
+
+    def mesh_planes(self, pass_index: int) -> tuple[set, set, set]:
+        """Grid-line coordinates per axis of the FE mesh at pass ``k``: the faces of the pocket
+        and of the stripes of passes ``k - 1`` and ``k``."""
+        boxes = [self.pocket] + [self.stripe_box(j) for j in sorted({max(pass_index - 1, 1), pass_index})]
+        return RemovedBoxes(tuple(boxes)).planes()
+
+    def removed_before(self, pass_index: int) -> RemovedBoxes:
+        """The material removed before pass ``k`` as the FE mesh sees it (``n_passes + 1``: the
+        finished pocket; :mod:`clampopt.model.removal`)."""
+        return RemovedBoxes(tuple(self.removed_boxes(pass_index)))
 
 
 @dataclass(frozen=True)

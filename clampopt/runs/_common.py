@@ -54,11 +54,7 @@ def workpiece_model(case: Case, model: str | None) -> str:
     """The workpiece model (``None``: the configuration's), checked against the registry."""
     from clampopt.registry import WORKPIECE_MODELS
 
-    name = choice(WORKPIECE_MODELS, model or case.workpiece_model, "--model")
-    if name != "rigid" and case.tool_path.source != "stripes":
-        raise OptionError(f"--model {model}: a G-code tool path is evaluated on the rigid workpiece (the "
-                          "finite-element mesh follows the stripe generator's removed boxes); use --model rigid")
-    return name
+    return choice(WORKPIECE_MODELS, model or case.workpiece_model, "--model")
 
 
 def require_model(case: Case, command: str, criterion: str | None = None, nonlinear: bool = False) -> None:

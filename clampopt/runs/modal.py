@@ -93,9 +93,6 @@ def run_modal(case: Case, pass_index: int | str = 1, clamp_forces_n=None, modes:
     model = workpiece_model(case, model)
     if workpiece_stiffness not in WORKPIECE_STIFFNESS:
         raise OptionError(f"--workpiece-stiffness {workpiece_stiffness!r}: use config, fe or none")
-    if workpiece_stiffness == "fe" and case.tool_path.source != "stripes":
-        raise OptionError("--workpiece-stiffness fe: the finite-element mesh follows the stripe generator's removed "
-                          "boxes; for a G-code tool path use config or none")
     sweep = isinstance(pass_index, str) and pass_index.strip().lower() == "all"
     k = 1 if sweep else resolve_pass(case, pass_index)
     an = case.analysis

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from clampopt.kernels.dexel import KIND_ARC, KIND_LINE
 from clampopt.model.geometry import Box, MassProperties, Workpiece
+from clampopt.model.removal import RemovedHeightField
 from clampopt.registry import PASS_SOURCES
 from clampopt.toolpath.engagement import SegmentIndex, engagement_at, point_and_tangent, sub_segment
 from clampopt.toolpath.gcode import GcodeError, Move, Program, parse_program
@@ -41,6 +43,7 @@ RAPID_CUT_TOLERANCE_M3 = 1e-12
 CUT_TOLERANCE_M3 = 1e-12
 COLLINEAR_TOL = 1e-9
 LEVEL_TOL_M = 1e-6
+REMOVAL_MEMO_SIZE = 4
 
 
 def segment_row(move: Move, zero_mm) -> np.ndarray:
@@ -104,6 +107,11 @@ class GcodeToolPath:
     index: SegmentIndex
     passes: tuple[GcodePass, ...]
     levels_z_m: tuple[float, ...] = field(default=())
+    #: removed_before's last results by pass (a Z-map replay is 0.4 s on the 1950-move pocket
+    #: program, and a pass's reduction key, mesh and wall planes each ask for it)
+    _removal_memo: OrderedDict = field(default_factory=OrderedDict, init=False, repr=False, compare=False)
+    #: the finished part (every move cut), kept from the build's own replay
+    finished_part: RemovedHeightField | None = field(default=None, repr=False, compare=False)
 
     source = "gcode"
 
@@ -153,6 +161,29 @@ class GcodeToolPath:
             if self.move_moments[k, 0] > 0:
                 zm.cut(self.rows[k], self.tool_radius_m)
         return zm
+
+    def removed_before(self, pass_index: int) -> RemovedHeightField:
+        """The material removed before pass ``k`` as the FE mesh sees it (``n_passes + 1``: the
+        finished part; :mod:`clampopt.model.removal`)."""
+        if pass_index > self.n_passes and self.finished_part is not None:
+            return self.finished_part
+        memo = self._removal_memo
+        if pass_index not in memo:
+            memo[pass_index] = RemovedHeightField.of_zmap(self.zmap_before(self.pass_start_move(pass_index)))
+            while len(memo) > REMOVAL_MEMO_SIZE:
+                memo.popitem(last=False)
+        memo.move_to_end(pass_index)
+        return memo[pass_index]
+
+    def mesh_planes(self, pass_index: int) -> tuple[set, set, set]:
+        """Grid-line coordinates per axis of the FE mesh at pass ``k``: the level floors and
+        footprints of the material removed before pass ``k``, after it, and of the finished
+        part (:meth:`~clampopt.model.removal.RemovedHeightField.planes`)."""
+        out = (set(), set(), set())
+        for k in sorted({pass_index, pass_index + 1, self.n_passes + 1}):
+            for axis, planes in enumerate(self.removed_before(k).planes()):
+                out[axis].update(planes)
+        return out
 
     def pass_start_move(self, pass_index: int) -> int:
         return self.passes[pass_index - 1].first_move if pass_index <= self.n_passes else len(self.rows)
@@ -310,7 +341,7 @@ def build_gcode_tool_path(path: Path, zero_mm, block: Box, tool_radius_m: float,
     levels = tuple(sorted({round(p.z_m / LEVEL_TOL_M) * LEVEL_TOL_M for p in passes}, reverse=True))
     return GcodeToolPath(str(path), hashlib.sha256(text.encode()).hexdigest(), program, block, tool_radius_m,
                          flutes, spindle_speed_rpm, resolution_m, passes_mode, rows, moments, cutting_moves, index,
-                         tuple(passes), levels)
+                         tuple(passes), levels, finished_part=RemovedHeightField.of_zmap(zm))
 
 
 def _split_passes(moves, rows, moments, cutting_moves, mode: str) -> list[GcodePass]:
