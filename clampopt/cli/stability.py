@@ -37,6 +37,8 @@ def stability(config: Path = ConfigArg, pass_: str = PassOpt, clamp_forces: Opti
         typer.echo(f"pass {run.pass_index}: clamp forces {forces_text}"
                    f"{' (quasi-static)' if quasi_static else ''}, {run.setup.n_positions} tool positions")
         print_margins(case, run.margins, run.setup, run.chatter_limit)
+        if run.harmonics is not None and run.harmonics.note():
+            typer.echo(run.harmonics.note())
         if run.check is not None:
             typer.echo("nonlinear contact check (decides under the nonlinear criterion):")
             print_nonlinear(case, run.check, run.setup)

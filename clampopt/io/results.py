@@ -486,3 +486,19 @@ def write_lobes(parent: h5py.Group, lobes, method: str, intervals_per_period: in
         suffix = "" if label == "pass" else f"_{label}"
         put(g, f"critical_depth_m{suffix}", depth, "m", f"critical axial depth ({label}); inf: stable to 50 mm")
         put(g, f"kind{suffix}", list(kind), "", "hopf or flip (period doubling) boundary")
+
+
+def write_harmonics_coverage(g: h5py.Group, cover) -> h5py.Group:
+    """``harmonics``: the peak dynamic contact force of the fast checks' kept harmonics against
+    every harmonic of the force's time grid (clampopt.checks.harmonics, docs/model.md 6.3)."""
+    h = g.create_group("harmonics")
+    h.attrs["description"] = ("the linear steady response with the kept tooth harmonics against every one below "
+                              "the time grid's Nyquist frequency, at the checked clamp forces")
+    put(h, "kept", cover.kept, "1", "tooth harmonics kept (analysis.harmonics)")
+    put(h, "available", cover.available, "1", "tooth harmonics the time grid holds (analysis.steps_per_tooth / 2)")
+    put(h, "kept_top_hz", cover.kept_top_hz, "Hz")
+    put(h, "available_top_hz", cover.available_top_hz, "Hz")
+    put(h, "peak_dynamic_contact_force_kept_n", cover.peak_kept_n, "N")
+    put(h, "peak_dynamic_contact_force_all_n", cover.peak_all_n, "N", f"at {cover.contact}, position {cover.position}")
+    put(h, "missed", cover.missed, "1", "the peak with every harmonic over the kept ones', minus 1")
+    return h

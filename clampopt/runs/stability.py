@@ -43,6 +43,8 @@ class StabilityRun:
     margins: Margins
     check: object | None = None  # NonlinearPassResult at every sampled position (certified criterion)
     chatter_limit: object | None = None  # ChatterAdvice at the forces (clampopt.checks.chatter.advice)
+    #: HarmonicsCoverage at the forces under a fast criterion (clampopt.checks.harmonics)
+    harmonics: object | None = None
 
     @property
     def stable(self) -> bool:
@@ -60,6 +62,8 @@ class StabilityRun:
             chatter_results.write_chatter_check(g, self.margins, self.setup)
             if self.chatter_limit is not None:
                 chatter_results.write_chatter_limit(g, self.chatter_limit)
+            if self.harmonics is not None:
+                results.write_harmonics_coverage(g, self.harmonics)
             if self.check is not None:
                 nl = results.write_nonlinear(g, self.check, self.setup, "nonlinear")
                 chatter_results.write_regeneration(nl, self.check)
@@ -106,9 +110,12 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     require_model(case, "stability", crit)
     obj = CRITERIA.get(crit)
     if not getattr(obj, "certified", False):
+        from clampopt.checks.harmonics import harmonics_coverage
+
         ev = PassEvaluator(case, k, crit, quasi_static=quasi_static)
+        cover = None if quasi_static else harmonics_coverage(case, ev.setup, forces)
         return _over_set(_with_chatter_limit(StabilityRun(case, k, forces, crit, quasi_static, ev.setup,
-                                                          ev(forces))))
+                                                          ev(forces), harmonics=cover)))
     if quasi_static:
         raise OptionError("--quasi-static: the nonlinear criterion is decided by the dynamic simulation; "
                           "use --criterion liftoff-restraint or paper")
