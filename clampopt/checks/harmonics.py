@@ -1,4 +1,4 @@
-"""Do the kept harmonics carry the response? (docs/model.md 6.3, "The harmonics kept").
+"""Do the kept harmonics carry the response? (docs/model.md 6.1, "The harmonics kept").
 
 The fast checks' steady response (:func:`clampopt.model.response.steady_response`) keeps the
 cutting force's first ``analysis.harmonics`` tooth harmonics; the force itself, sampled at

@@ -490,7 +490,7 @@ def write_lobes(parent: h5py.Group, lobes, method: str, intervals_per_period: in
 
 def write_harmonics_coverage(g: h5py.Group, cover) -> h5py.Group:
     """``harmonics``: the peak dynamic contact force of the fast checks' kept harmonics against
-    every harmonic of the force's time grid (clampopt.checks.harmonics, docs/model.md 6.3)."""
+    every harmonic of the force's time grid (clampopt.checks.harmonics, docs/model.md 6.1)."""
     h = g.create_group("harmonics")
     h.attrs["description"] = ("the linear steady response with the kept tooth harmonics against every one below "
                               "the time grid's Nyquist frequency, at the checked clamp forces")
