@@ -43,3 +43,20 @@ def test_a_resonant_harmonic_above_the_kept_band_is_missed_and_noted(pocket):
     assert one.kept == 1 and one.peak_all_n == pytest.approx(two.peak_all_n, rel=1e-12)
     assert one.missed > 1.0 and "analysis.harmonics" in one.note()
     assert abs(two.missed) < MISSED_NOTE and two.note() is None
+
+
+def test_the_fast_checks_time_basis_is_the_inverse_fft(pocket):
+    """The evaluator's synthesis from one-sided harmonics (mean and Nyquist bin once, every
+    other twice) equals numpy's irfft at its instants, for any coefficients: configs/pocket.yaml
+    keeps all 32 tooth harmonics of its 256-sample revolution, the last one the Nyquist bin
+    (counted twice before: its real part doubled)."""
+    from clampopt.checks.stability import PassEvaluator
+
+    ev = PassEvaluator(pocket, 1, "liftoff-restraint")
+    s = ev.setup
+    assert s.harmonic_index[-1] == len(s.time_s) // 2
+    rng = np.random.default_rng(3)
+    c = rng.normal(size=len(s.harmonic_index)) + 1j * rng.normal(size=len(s.harmonic_index))
+    c[0] = c[0].real
+    ours = ev._basis @ np.concatenate([c.real, c.imag])
+    np.testing.assert_allclose(ours, to_time(s, c[None, :, None])[0, ev.instants, 0], rtol=0, atol=1e-12)

@@ -134,3 +134,16 @@ def test_a_contact_on_material_the_program_removes_is_refused(shoulder, tmp_path
     err = capsys.readouterr().err
     assert "fixture.contacts[6].position_mm" in err and "material the program removes" in err
     assert "z = 0.00 mm" in err and "Traceback" not in err
+
+
+def test_a_mesh_that_falls_apart_is_refused():
+    """Elements joined along an edge only are two pieces (no shared face): between them the mesh
+    has no stiffness of its own, which is why flexible_workpiece refuses a mesh the removal
+    leaves in pieces (exit 2, naming analysis.flexible.element_size_mm)."""
+    from clampopt.fe import mesh as fe
+
+    mesh = fe.box_mesh(np.zeros(3), np.array([2.0, 2.0, 1.0]), 1.0)  # 2 x 2 x 1 elements
+    c = mesh.element_centroids_m()
+    diagonal, _ = fe.remove_elements_where(mesh, (c[:, 0] < 1) != (c[:, 1] < 1))  # two corner elements left
+    assert len(np.unique(fe.face_connected_parts(diagonal))) == 2
+    assert len(np.unique(fe.face_connected_parts(mesh))) == 1

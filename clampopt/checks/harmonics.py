@@ -7,7 +7,7 @@ mode of the fixtured part lies above the kept band (a thin wall's, or a contact 
 light part) the harmonics left out can drive it, and the fast checks then miss part of the
 dynamic contact force. :func:`harmonics_coverage` measures it at given clamp forces: the same
 linear steady response (same statics, springs, damping and reduced model) with every tooth
-harmonic the time grid holds below its Nyquist frequency, against the kept ones, compared by
+harmonic the time grid holds, up to its Nyquist frequency, against the kept ones, compared by
 the peak dynamic contact force (the largest ``|F(t) - F_static|`` over positions, instants
 and contacts). The certified criterion integrates the whole force and is not affected.
 """
@@ -27,10 +27,10 @@ MISSED_NOTE = 0.05
 
 @dataclass(frozen=True)
 class HarmonicsCoverage:
-    """The peak dynamic contact force of the kept harmonics against every one below Nyquist."""
+    """The peak dynamic contact force of the kept harmonics against every one up to Nyquist."""
 
     kept: int  # tooth harmonics kept (analysis.harmonics, or fewer when the grid holds fewer)
-    available: int  # tooth harmonics below the time grid's Nyquist frequency
+    available: int  # tooth harmonics up to the time grid's Nyquist frequency
     kept_top_hz: float  # the highest kept harmonic's frequency
     available_top_hz: float
     peak_kept_n: float  # the peak dynamic contact force, kept harmonics
@@ -64,7 +64,7 @@ def _peak(setup, dyn) -> tuple[float, int, int]:
 
 
 def every_harmonic(setup):
-    """``setup`` with every harmonic of its force's time grid below Nyquist, in the kept
+    """``setup`` with every harmonic of its force's time grid up to Nyquist, in the kept
     harmonics' steps (every tooth harmonic; every spindle harmonic with runout)."""
     n_t = setup.generalized_force.shape[1]
     idx = setup.harmonic_index

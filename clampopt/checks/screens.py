@@ -42,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from clampopt.model.case import Case
-from clampopt.model.response import PassSetup, pass_dynamics, require_rigid_setup, static_along_pass, steady_response
+from clampopt.model.response import (PassSetup, pass_dynamics, require_rigid_setup, static_along_pass, steady_response,
+                                     synthesis_weights)
 
 #: quadrature points over one cycle of the describing-function integrals
 N_THETA = 32
@@ -121,7 +122,7 @@ def _contact_normal_time(setup: PassSetup, qh, basis):
 
 def _time_basis(setup: PassSetup, exclude_mean: bool):
     omega = setup.spindle_omega_rad_per_s * setup.harmonic_index
-    b = np.exp(1j * np.outer(setup.time_s, omega)) * np.where(setup.harmonic_index == 0, 1.0, 2.0)
+    b = np.exp(1j * np.outer(setup.time_s, omega)) * synthesis_weights(setup)
     if exclude_mean:
         b = b * (setup.harmonic_index != 0)
     return np.hstack([b.real, -b.imag])

@@ -36,7 +36,8 @@ import numpy as np
 from clampopt.checks.criteria import Checks, Criterion, get_criterion
 from clampopt.checks.restraint import fixture_restraint_set, load_factor
 from clampopt.model.case import Case
-from clampopt.model.response import PassSetup, PassStatics, harmonic_response, pass_dynamics, skew, static_along_pass
+from clampopt.model.response import (PassSetup, PassStatics, harmonic_response, pass_dynamics, skew, static_along_pass,
+                                     synthesis_weights)
 from clampopt.model.statics import StaticInfeasibleError
 from clampopt.model.workpiece_models import decision_setup
 
@@ -150,7 +151,7 @@ class PassEvaluator:
         self.instants = np.arange(n_eval)  # one tooth period suffices when tooth-periodic
         omega = s.spindle_omega_rad_per_s * s.harmonic_index
         t = s.time_s[self.instants]
-        basis = np.exp(1j * np.outer(t, omega)) * np.where(s.harmonic_index == 0, 1.0, 2.0)  # (n_i, n_h)
+        basis = np.exp(1j * np.outer(t, omega)) * synthesis_weights(s)  # (n_i, n_h)
         # real form: Re(B c) = B_r Re(c) - B_i Im(c); acceleration basis carries -w^2
         self._basis = np.hstack([basis.real, -basis.imag])  # (n_i, 2 n_h)
         self._basis_acc = self._basis * np.concatenate([-(omega**2), -(omega**2)])[None, :]

@@ -58,7 +58,7 @@ from clampopt.model.statics import static_problem
 CACHE_SIZE = 8
 _CACHE: "OrderedDict[str, ReducedWorkpiece]" = OrderedDict()
 #: the cached form's version: a change of the reduction or of its fields makes new keys
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3
 
 
 class ReductionRangeError(FlexibleInputError):

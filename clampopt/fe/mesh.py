@@ -303,6 +303,23 @@ def boundary_faces(mesh: HexMesh) -> np.ndarray:
     return faces[counts[inverse.ravel()] == 1]
 
 
+def face_connected_parts(mesh: HexMesh) -> np.ndarray:
+    """(n_elements,) the label of the piece each element belongs to, pieces being joined
+    through shared faces (two elements that touch along an edge or at a corner only are not
+    joined: such a joint has no stiffness of its own)."""
+    from scipy.sparse.csgraph import connected_components
+
+    faces = np.sort(mesh.cells[:, _FACES].reshape(-1, 4), axis=1)
+    owner = np.repeat(np.arange(mesh.n_elements), len(_FACES))
+    _, inverse = np.unique(faces, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    shared = np.nonzero(np.diff(inverse[order]) == 0)[0]  # consecutive equal faces: two elements
+    a, b = owner[order[shared]], owner[order[shared + 1]]
+    graph = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(mesh.n_elements, mesh.n_elements))
+    return connected_components(graph, directed=False)[1]
+
+
 def _plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """In-plane unit axes: t1 = global axis least aligned with n (projected), t2 = n x t1."""
     t1 = np.eye(3)[np.argmin(np.abs(normal))]

@@ -70,6 +70,7 @@ class ReducedWorkpiece:
     # the decision's compact form (:meth:`compact`): no mesh and basis, the maps at the
     # enriched cutting points kept instead
     mesh_dof: int = 0  # DOF of the mesh reduced
+    mesh_volume_error: float = 0.0  # the mesh's volume over the in-process workpiece's, minus 1
     cut_points_m: np.ndarray | None = None  # (n_p, 3)
     cut_maps: np.ndarray | None = None  # (n_p, 3, r) point_map at each
     cut_offsets_m: np.ndarray | None = None  # (n_p,) distance of each outside the mesh (0: inside)
@@ -101,7 +102,7 @@ class ReducedWorkpiece:
     @classmethod
     def from_arrays(cls, arrays) -> "ReducedWorkpiece":
         ints = {"n_contacts", "retained_modes", "cut_vectors", "mesh_dof"}
-        floats = {"highest_retained_hz", "density_kg_per_m3"}
+        floats = {"highest_retained_hz", "density_kg_per_m3", "mesh_volume_error"}
         kw = {}
         for f in fields(cls):
             if f.name in ("mesh", "basis"):
@@ -263,4 +264,5 @@ def reduce_workpiece(work, n_modes: int, cut_points_m=(), tol: float = ORTHOGONA
                             np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), n_modes,
                             phi.shape[1] - modal_part.shape[1],
                             float(near_fixed.frequencies_hz[-1]) if n_modes else 0.0, centres,
-                            float(work.density_kg_per_m3), mesh_dof=mesh.n_dof)
+                            float(work.density_kg_per_m3), mesh_dof=mesh.n_dof,
+                            mesh_volume_error=float(getattr(work, "volume_error", 0.0)))

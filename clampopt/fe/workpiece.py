@@ -102,6 +102,13 @@ def flexible_workpiece(case: Case, pass_index: int, element_size_m: float | None
     lower, upper = corners.min(axis=1), corners.max(axis=1)
     exact = block.volume_m3 - removal.removed_volume_m3()
     mesh, _ = fe.remove_elements_where(mesh, removal.removed_fraction(lower, upper) > 0.5)
+    parts = np.bincount(fe.face_connected_parts(mesh))
+    if len(parts) > 1:
+        raise FlexibleInputError(
+            f"pass {pass_index}: the mesh of the workpiece falls apart into {len(parts)} pieces joined by no element "
+            f"face (the largest {parts.max()} of {mesh.n_elements} elements) once the elements more than half cut "
+            f"are removed: analysis.flexible.element_size_mm = {h * 1e3:g} is too coarse for the material left "
+            "(a wall thinner than half an element, or one that meets the rest along an edge); refine it")
     volume_error = float(mesh.element_volumes_m3().sum() / exact - 1.0)
     mat = case.material
     k = fe.assemble_stiffness(mesh, mat.youngs_modulus_pa, mat.poisson_ratio)

@@ -80,9 +80,9 @@ def program_contact_issues(cfg, case: Case) -> list[ConfigIssue]:
             i = index[name]
             issues.append(ConfigIssue(
                 f"fixture.contacts[{i}].position_mm", list(cfg.fixture.contacts[i].position_mm),
-                f"lies on material the program removes (the finished part's top there is at z = {height * 1e3:.2f} mm, "
-                f"below the contact's {p[2] * 1e3:.2f} mm): the element would lose its support; place it on "
-                "material the program leaves"))
+                f"lies on material the program removes (the program cuts the material under it down to "
+                f"z = {height * 1e3:.2f} mm): the element would lose its support; place it on material the "
+                "program leaves"))
     return issues
 
 

@@ -143,6 +143,8 @@ def write_workpiece(f: h5py.File, mass: MassProperties, reduced=None) -> None:
     if reduced is not None:  # docs/model.md 4.5
         r = g.create_group("reduced")
         put(r, "mesh_dof", reduced.mesh_dof, "", "DOF of the FE mesh at the pass start")
+        put(r, "mesh_volume_error", reduced.mesh_volume_error, "1", "the mesh's volume over the in-process "
+            "workpiece's, minus 1 (0 for stripes; a program's corners rounded to elements, docs/model.md 4.2)")
         put(r, "size", reduced.size, "", "reduced coordinates: 3 per contact + interior modes + cutting-point vectors")
         put(r, "retained_modes", reduced.retained_modes, "", "analysis.flexible.modes")
         put(r, "interior_frequencies_hz", reduced.interior_frequencies_hz, "Hz", "interior coordinates, ascending (fixed-interface Ritz values of the retained modes and the cutting-point enrichment together)")

@@ -1,5 +1,5 @@
-"""The material removed before a pass, as the finite-element mesh sees it (docs/model.md 4.5,
-"Material removal on the mesh").
+"""The material removed before a pass, as the finite-element mesh sees it (docs/model.md 4.2,
+the **Mesh** item).
 
 A tool path hands the mesh one of these (``removed_before(pass_index)``); the mesh is a
 structured grid of hexahedra with grid lines through :meth:`planes`, and an element is
@@ -36,6 +36,16 @@ LEVEL_TOL_M = 1e-6
 
 def _box_token(boxes) -> bytes:
     return b"".join(np.concatenate([b.lower_m, b.upper_m]).astype(float).tobytes() for b in boxes)
+
+
+def _cell_range(centres: np.ndarray, lo: float, hi: float, origin: float, size: float) -> tuple[int, int]:
+    """The cells whose centres lie in ``[lo, hi)``; the cell at the interval's middle when none
+    does (an element narrower than a cell along this axis)."""
+    i0, i1 = (int(v) for v in np.searchsorted(centres, [lo, hi]))
+    if i1 > i0:
+        return i0, i1
+    i = int(np.clip(np.floor((0.5 * (lo + hi) - origin) / size), 0, len(centres) - 1))
+    return i, i + 1
 
 
 @dataclass(frozen=True)
@@ -81,9 +91,15 @@ class RemovedHeightField:
     height_m: np.ndarray  # (nx, ny) material height per cell
     grid: np.ndarray  # (x_lo, y_lo, cell_x, cell_y, z_base)
 
+    def __post_init__(self) -> None:  # shared by a tool path's memo: nobody may change it
+        for name in ("height_m", "grid"):
+            a = np.array(getattr(self, name), float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
     @classmethod
     def of_zmap(cls, zmap) -> "RemovedHeightField":
-        return cls(zmap.block, zmap.height_m.copy(), zmap.grid.copy())
+        return cls(zmap.block, zmap.height_m, zmap.grid)
 
     @property
     def _top_m(self) -> float:
@@ -94,17 +110,14 @@ class RemovedHeightField:
         return (self.grid[0] + np.arange(nx + 1) * self.grid[2], self.grid[1] + np.arange(ny + 1) * self.grid[3])
 
     def levels_m(self) -> np.ndarray:
-        """Heights below the top at or below which at least :data:`LEVEL_AREA_SHARE` of the
-        removed cells lie (descending): the floors of the levels cut."""
+        """Heights below the top at which at least :data:`LEVEL_AREA_SHARE` of the removed
+        cells lie (descending; heights binned to :data:`LEVEL_TOL_M`): the floors of the
+        levels cut, not a ramp's or a cusp's many heights."""
         h = self.height_m[self.height_m < self._top_m - LEVEL_TOL_M]
         if h.size == 0:
             return np.zeros(0)
-        values = np.sort(h)[::-1]
-        # cluster heights within LEVEL_TOL_M; count the cells at each distinct height
-        starts = np.concatenate([[0], np.nonzero(np.diff(values) < -LEVEL_TOL_M)[0] + 1])
-        counts = np.diff(np.concatenate([starts, [values.size]]))
-        keep = counts >= LEVEL_AREA_SHARE * values.size
-        return values[starts][keep]
+        bins, counts = np.unique(np.round(h / LEVEL_TOL_M), return_counts=True)
+        return (bins[counts >= LEVEL_AREA_SHARE * h.size] * LEVEL_TOL_M)[::-1]
 
     def slabs(self) -> tuple[Box, ...]:
         """Per level ``H_j`` (descending from the top ``H_0``), the bounding box of the cells at
@@ -125,7 +138,8 @@ class RemovedHeightField:
 
     def removed_fraction(self, lower_m: np.ndarray, upper_m: np.ndarray) -> np.ndarray:
         """(n,) share of each element ``[lower, upper]`` (n, 3) above the heights of the Z-map
-        cells whose centres lie in its XY footprint (the cell at its centre when none does)."""
+        cells whose centres lie in its XY footprint (along an axis where none does, the cell at
+        its middle)."""
         lower_m, upper_m = np.asarray(lower_m, float), np.asarray(upper_m, float)
         nx, ny = self.height_m.shape
         cx = self.grid[0] + (np.arange(nx) + 0.5) * self.grid[2]
@@ -133,15 +147,14 @@ class RemovedHeightField:
         out = np.zeros(len(lower_m))
         columns = np.round(np.concatenate([lower_m[:, :2], upper_m[:, :2]], axis=1), 12)
         keys, inverse = np.unique(columns, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        order = np.argsort(inverse, kind="stable")
+        groups = np.split(order, np.cumsum(np.bincount(inverse, minlength=len(keys)))[:-1])
         for c, (x0, y0, x1, y1) in enumerate(keys):
-            i0, i1 = np.searchsorted(cx, [x0, x1])
-            j0, j1 = np.searchsorted(cy, [y0, y1])
-            if i1 <= i0 or j1 <= j0:  # smaller than a cell: the cell at its centre
-                i0 = int(np.clip(np.floor((0.5 * (x0 + x1) - self.grid[0]) / self.grid[2]), 0, nx - 1))
-                j0 = int(np.clip(np.floor((0.5 * (y0 + y1) - self.grid[1]) / self.grid[3]), 0, ny - 1))
-                i1, j1 = i0 + 1, j0 + 1
+            i0, i1 = _cell_range(cx, x0, x1, self.grid[0], self.grid[2])
+            j0, j1 = _cell_range(cy, y0, y1, self.grid[1], self.grid[3])
             h = self.height_m[i0:i1, j0:j1].ravel()
-            members = np.nonzero(inverse.ravel() == c)[0]
+            members = groups[c]
             z0, z1 = lower_m[members, 2], upper_m[members, 2]
             cut = np.clip(z1[:, None] - np.maximum(h[None, :], z0[:, None]), 0.0, None)
             out[members] = cut.mean(axis=1) / (z1 - z0)

@@ -330,6 +330,16 @@ def harmonic_response(setup: PassSetup, dyn: PassDynamics, quasi_static: bool = 
     return np.matmul(modal_force / den, phi.transpose(0, 2, 1))
 
 
+def synthesis_weights(setup: PassSetup) -> np.ndarray:
+    """(n_h,) weights of the kept harmonics in a real signal's synthesis ``x(t) = sum_k w_k
+    Re(X_k e^{i k W t})`` from one-sided coefficients ``X_k`` (rfft / n_t): 1 for the mean and
+    for the Nyquist bin (``k = n_t / 2``, its own conjugate), 2 for every other; at the samples
+    this is :func:`to_time` (numpy's irfft) exactly."""
+    n_t = len(setup.time_s)
+    idx = setup.harmonic_index
+    return np.where((idx == 0) | ((n_t % 2 == 0) & (idx == n_t // 2)), 1.0, 2.0)
+
+
 def to_time(setup: PassSetup, harmonics: np.ndarray, n_t: int | None = None) -> np.ndarray:
     """Real signal (n_pos, n_t, 6) over one revolution from the kept harmonics."""
     n_t = n_t or len(setup.time_s)
