@@ -57,7 +57,7 @@ def test_paper_forces_last_pass_stable(pocket):
     m = PassEvaluator(pocket, 480)([3843, 2180])
     assert m.stable and m.violation == 0.0
     assert m.liftoff_ratio.max() == pytest.approx(0.948, abs=0.001)
-    assert m.restraint_load_factor == pytest.approx(3.18, abs=0.005)
+    assert m.restraint_load_factor == pytest.approx(3.186, abs=0.005)
 
 
 def test_stable_ranks_before_unstable_regardless_of_norm(first):

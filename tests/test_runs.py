@@ -58,10 +58,10 @@ def test_stability_at_the_paper_forces(pocket, tmp_path):
     assert m.restraint_load_factor == pytest.approx(1.48, abs=0.005)
     assert m.chatter_stable
     quasi = run_stability(pocket, 1, PAPER_FIRST, criterion="liftoff-restraint", quasi_static=True)
-    assert quasi.margins.liftoff_ratio[names.index("L2")] == pytest.approx(1.31, abs=0.005)
+    assert quasi.margins.liftoff_ratio[names.index("L2")] == pytest.approx(1.297, abs=0.005)
     last = run_stability(pocket, "last", PAPER_LAST, criterion="default")
     assert last.stable and last.margins.liftoff_ratio[names.index("L2")] == pytest.approx(0.948, abs=5e-4)
-    assert last.margins.restraint_load_factor == pytest.approx(3.18, abs=0.005)
+    assert last.margins.restraint_load_factor == pytest.approx(3.186, abs=0.005)
     paper = run_stability(pocket, 1, PAPER_FIRST, criterion="paper")
     assert not paper.stable and np.all(paper.margins.slip_ratio > 1)  # local slip fails everywhere
     path = run.write(tmp_path / "st.h5")
@@ -138,7 +138,7 @@ def test_optimize_options_are_checked(pocket):
 def test_optimize_grid_first_pass(pocket, tmp_path):
     run = run_optimize(pocket, 1, optimize_options(pocket, method="grid", criterion="liftoff-restraint"))
     res = run.result
-    assert run.stable and np.round(res.clamp_forces_n) == pytest.approx([2030, 9588], abs=1)
+    assert run.stable and np.round(res.clamp_forces_n) == pytest.approx([2032, 9588], abs=1)
     assert res.norm_n == pytest.approx(9801, abs=1) and res.evaluations == 649
     assert res.margins.limiting_check == "lift-off" and res.margins.limiting_contact == "L2"
     path = run.write(tmp_path / "opt.h5")

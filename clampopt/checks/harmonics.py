@@ -79,8 +79,10 @@ def harmonics_coverage(case, setup, clamp_forces_n) -> HarmonicsCoverage:
     statics = static_along_pass(setup, clamp_forces_n)
     dyn = pass_dynamics(case, setup, clamp_forces_n, statics)
     full = every_harmonic(setup)
-    kept_peak, _, _ = _peak(setup, dyn)
-    all_peak, p, c = _peak(full, dyn)
+    kept_peak, p, c = _peak(setup, dyn)
+    all_peak = kept_peak
+    if not np.array_equal(full.harmonic_index, setup.harmonic_index):  # else nothing is left out
+        all_peak, p, c = _peak(full, dyn)
     hz = setup.spindle_omega_rad_per_s / (2 * np.pi)
     teeth = case.cutting.flutes
     return HarmonicsCoverage(
