@@ -134,7 +134,7 @@ def run_toolpath(case: Case, pass_index: int | str = 1) -> ToolpathRun:
     if tp.source == "stripes":
         h, x, y = _stripe_height_map(case, k)
     else:
-        zm = tp.zmap_before(tp.pass_start_move(k))
+        zm = tp.zmap_at_pass(k)
         h = zm.height_m
         x, y = zm.cell_centres_m()
     a, b, removed = _pass_ends(case)

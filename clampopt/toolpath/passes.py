@@ -175,6 +175,12 @@ class GcodeToolPath:
         memo.move_to_end(pass_index)
         return memo[pass_index]
 
+    def zmap_at_pass(self, pass_index: int) -> ZMap:
+        """The in-process workpiece at the start of pass ``k``, a copy to cut on (from
+        :meth:`removed_before`'s memo: one replay of the program a pass)."""
+        start = self.removed_before(pass_index)
+        return ZMap(self.block, np.array(start.height_m), np.array(start.grid))
+
     def mesh_planes(self, pass_index: int) -> tuple[set, set, set]:
         """Grid-line coordinates per axis of the FE mesh at pass ``k``: the level floors and
         footprints of the material removed before pass ``k``, after it, and of the finished
@@ -198,7 +204,7 @@ class GcodeToolPath:
         ends = np.cumsum(lengths)
         n = max(2, math.ceil(total / spacing_m - 1e-9) + 1)
         path = np.linspace(0.0, total, n)
-        zm = self.zmap_before(p.first_move)
+        zm = self.zmap_at_pass(pass_index)
         removed = self.removed_moments_before(p.first_move).copy()
         done_seg, done_u = 0, 0.0  # removal applied up to segment done_seg at parameter done_u
         points, masses, frames, engagements = [], [], [], []
