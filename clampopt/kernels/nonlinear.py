@@ -307,6 +307,30 @@ def _integrate_flexible(sys, stepping, cp, state0, p_init, rg, fx):
     return _loop(sys, stepping, cp, state0, p_init, rg, fx, 0)
 
 
+@njit(cache=True)
+def _observe(observe, q, u6):
+    """``u6 = observe q``: the flexible workpiece's rigid-body motion (:class:`FlexTerms`)."""
+    for a in range(6):
+        u6[a] = 0.0
+    for b in range(q.shape[0]):
+        qb = q[b]
+        for a in range(6):
+            u6[a] += observe[a, b] * qb
+
+
+@njit(cache=True)
+def _observe_sum(observe, q_sum, mean_q, r):
+    """``mean_q[r] = observe q_sum`` (the revolution's sum of the rigid-body motion, linear in
+    ``q``) and ``q_sum`` reset: six dot products a revolution instead of a step."""
+    for a in range(6):
+        s = 0.0
+        for b in range(q_sum.shape[0]):
+            s += observe[a, b] * q_sum[b]
+        mean_q[r, a] = s
+    for b in range(q_sum.shape[0]):
+        q_sum[b] = 0.0
+
+
 @njit(cache=True, inline="always")
 def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
     """:func:`integrate_contact_nonlinear`'s loop. Regeneration statistics per revolution:
@@ -348,10 +372,16 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
     root = np.zeros(n_c)  # P^(1/3) of the last step: Newton's warm start (0: the cold start)
     nrem = np.zeros(n3)  # flexible: the contacts' remainder over their linearised law (FlexTerms)
     u6 = np.zeros(6)  # the rigid-body motion recorded
+    q_sum = np.zeros(n_dof)  # flexible: the revolution's sum of the modes (mean_q = observe q_sum)
     for i in range(n_c):
         p_prev[i] = p_init[i]
     inv_dt = 1.0 / dt
     n_load = load.shape[0]
+    # transposed copies: every matrix-vector product runs over contiguous columns
+    wrench_t = np.ascontiguousarray(wrench.T)
+    v_inel_t = np.ascontiguousarray(v_inel_map.T)
+    res_cc_t = np.ascontiguousarray(fx.res_cc.T)
+    res_cf_t = np.ascontiguousarray(fx.res_cf.T)
     # regenerative cut: tool modes, the relative displacement over one revolution (ring buffer)
     n_m = rg.tool_dir.shape[0]
     xt = np.zeros(n_m)
@@ -366,27 +396,31 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
     n_done = n_steps
     r_max = 0.0
     for n in range(n_steps):
-        # local contact displacements d = W^T q
+        # local contact displacements d = W^T q: column by column (independent lanes, the
+        # same order of summation per entry as the row-wise dot products)
         for k in range(n3):
-            s = 0.0
-            for a in range(n_dof):
-                s += wrench[a, k] * q[a]
-            d[k] = s
+            d[k] = 0.0
+        for a in range(n_dof):
+            qa = q[a]
+            for k in range(n3):
+                d[k] += wrench[a, k] * qa
         scale = 1.0
         if ramp_steps > 0 and n < ramp_steps:
             scale = n / ramp_steps
         row = n % n_load
         if fx.active:  # the quasi-static modes: the remainder and the tool force of the step before
-            for k in range(n3):
-                s = d[k]
-                for j in range(n3):
-                    s += fx.res_cc[k, j] * nrem[j]
-                if rg.active:
-                    for c in range(3):
-                        s += fx.res_cf[k, c] * f_tool[c]
-                else:
-                    s += scale * fx.res_load[row, k]
-                d[k] = s
+            for j in range(n3):
+                nj = nrem[j]
+                for k in range(n3):
+                    d[k] += res_cc_t[j, k] * nj
+            if rg.active:
+                for c in range(3):
+                    fc = f_tool[c]
+                    for k in range(n3):
+                        d[k] += res_cf_t[c, k] * fc
+            else:
+                for k in range(n3):
+                    d[k] += scale * fx.res_load[row, k]
         _contact_forces(d, d_prev, cp, state, out, root)
         if fx.active:
             for k in range(n3):
@@ -443,14 +477,15 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
                     s += rg.force_map[a, c] * f_tool[c]
             else:
                 s += scale * load[row, a]
-            if fx.active:
-                for k in range(n3):
-                    s += wrench[a, k] * nrem[k]
-                s -= fx.stiffness[a] * q[a]  # the modes' Lambda: diagonal
-            else:
-                for k in range(n3):
-                    s += wrench[a, k] * x[k]
             force[a] = s
+        contact = nrem if fx.active else x  # flexible: the remainder; rigid: the forces
+        for k in range(n3):
+            ck = contact[k]
+            for a in range(n_dof):
+                force[a] += wrench_t[k, a] * ck
+        if fx.active:
+            for a in range(n_dof):
+                force[a] -= fx.stiffness[a] * q[a]  # the modes' Lambda: diagonal
         # elastic-motion damping: add C v_inel, v_inel = K^-1 W diag(k) (inelastic rate).
         # The increments of the last two steps are rates at n - 1/2 and n - 3/2; the
         # damping acts at n: extrapolate (second order)
@@ -461,11 +496,12 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
             if rate[k] != 0.0:
                 moving = True
         for a in range(n_dof):
-            s = force[a]
-            if moving:
-                for k in range(n3):
-                    s += v_inel_map[a, k] * rate[k]
-            rhs[a] = s
+            rhs[a] = force[a]
+        if moving:
+            for k in range(n3):
+                rk = rate[k]
+                for a in range(n_dof):
+                    rhs[a] += v_inel_t[k, a] * rk
         if fx.active:  # mass-normalised modes, modal damping: diagonal
             for a in range(n_dof):
                 vn[a] = a_vel[a, a] * v[a] + b_vel[a, a] * rhs[a]
@@ -486,17 +522,19 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
             if p <= 0.0 and p_prev[i] > 0.0:
                 sep_rev[r, i] += 1
             p_prev[i] = p
-        for a in range(6):
-            if fx.active:
-                s = 0.0
-                for b in range(n_dof):
-                    s += fx.observe[a, b] * q[b]
-                u6[a] = s
-            else:
-                u6[a] = q[a]
-            mean_q[r, a] += u6[a]
+        if fx.active:  # the revolution's sum of q; its rigid-body mean when the revolution ends
+            for a in range(n_dof):
+                q_sum[a] += q[a]
+        else:
+            for a in range(6):
+                mean_q[r, a] += q[a]
         if n % decimate == 0:
             h = n // decimate
+            if fx.active:
+                _observe(fx.observe, q, u6)
+            else:
+                for a in range(6):
+                    u6[a] = q[a]
             for a in range(6):
                 hist_q[h, a] = u6[a]
             for i in range(n_c):
@@ -511,6 +549,8 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
         for m in range(n_m):
             xt[m] += dt * vt[m]
         if (n + 1) % steps_per_rev == 0:
+            if fx.active:
+                _observe_sum(fx.observe, q_sum, mean_q, r)
             if stepping.stop_after_rev >= 0 and r >= stepping.stop_after_rev:
                 separated = False
                 for i in range(n_c):
@@ -523,6 +563,8 @@ def _loop(sys, stepping, cp, state0, p_init, rg, fx, n_fixed):
                        rev_defect if rg.runout else tooth_defect, out_of_cut, r_max):
                 n_done = n + 1
                 break
+    if fx.active and n_done % steps_per_rev != 0:  # the last revolution, cut short
+        _observe_sum(fx.observe, q_sum, mean_q, (n_done - 1) // steps_per_rev)
     for r in range(n_rev):
         count = min(steps_per_rev, n_done - r * steps_per_rev)
         if count > 0:
