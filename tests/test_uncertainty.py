@@ -187,3 +187,24 @@ def test_a_sensitivity_without_a_holding_force_is_said_in_words():
     text = m.lines()[1]
     assert "inf" not in text
     assert text.split(": ", 1)[1].startswith("spindle_frequency: +10 % holds at no force up to x20")
+
+
+@pytest.mark.parametrize("boundary", [1.005, 1.03, 1.3, 6.5, 19.0, 25.0])
+def test_a_walk_that_looks_at_its_limit_brackets_the_same_boundary_in_fewer_checks(boundary):
+    """A monotone verdict (fails below ``boundary``, holds from it): the walk with its look at
+    the limit brackets the boundary as the walk through every step does, and when nothing up
+    to the limit holds it stops after PROBE_AFTER + 1 checks instead of every doubling step."""
+    from clampopt.study.margins import PROBE_AFTER, _walk
+
+    calls = []
+
+    def holds_at(x):
+        calls.append(x)
+        return x >= boundary
+
+    a, b = _walk(holds_at, False, up=True, limit=20.0)
+    if boundary > 20.0:
+        assert (a, b) == (20.0, None) and len(calls) == PROBE_AFTER + 1
+    else:
+        assert a < boundary <= b and b / a < 2.0
+        assert calls.count(20.0) <= 1  # the limit's verdict is kept, not asked again

@@ -469,7 +469,10 @@ def simulate_nonlinear(case: Case, setup: PassSetup, position_index: int, clamp_
     wr = np.ascontiguousarray(setup.wrench[p_idx])
     cp = _contact_params(case, problem.laws, static, k_c, fc, mode, clamp_model)
     state0 = _initial_tangential_state(static, cp.k_pre, tangential_model)
-    load = _drive_table(setup, p_idx, spr, load_scale, constant_load)
+    if regen_on:  # the tool force drives the cut: the kinematic table is not read (one zero row)
+        load = np.zeros((1, setup.generalized_force.shape[2]))
+    else:
+        load = _drive_table(setup, p_idx, spr, load_scale, constant_load)
 
     n_steps = n_rev * spr
     ramp_steps = int(round(ramp_revolutions * spr))

@@ -91,21 +91,33 @@ def _bracket(holds_at, lo: float, hi: float, rising: bool) -> float:
     return lo if rising else hi
 
 
+#: steps of a walk with the verdict unchanged before the walk's limit is looked at
+PROBE_AFTER = 3
+
+
 def _walk(holds_at, start_holds: bool, up: bool, limit: float) -> tuple[float, float | None]:
     """From 1 (where ``holds_at`` is ``start_holds``) outward, up or down, in steps whose
     excess doubles from :data:`REL_TOL` (``1.01, 1.02, 1.04, ...`` or their reciprocals), to
     ``limit`` at most: ``(a, b)``, the last value with the verdict of 1 and the first with the
     other, or ``(limit, None)`` when the verdict never changes. An answer that is its own
     minimum has its boundary within 1 %: one check finds it, where a bracket from 0.8-1.25
-    (or 1-8) takes 7-8."""
-    prev, excess = 1.0, REL_TOL
+    (or 1-8) takes 7-8. After :data:`PROBE_AFTER` steps with the verdict of 1 the limit is
+    checked: the same verdict there ends the walk (the verdict is monotone along the walk, the
+    module's assumption), the other lets it go on, the limit's verdict kept (a spindle mode
+    moved onto a lobe fails at every clamp scale: 4 checks instead of 12)."""
+    prev, excess, steps, at_limit = 1.0, REL_TOL, 0, None
     while True:
         x = min(1.0 + excess, limit) if up else max(1.0 / (1.0 + excess), limit)
-        if holds_at(x) != start_holds:
+        verdict = at_limit if x == limit and at_limit is not None else holds_at(x)
+        if verdict != start_holds:
             return prev, x
         if x == limit:
             return x, None
-        prev, excess = x, 2.0 * excess
+        prev, excess, steps = x, 2.0 * excess, steps + 1
+        if steps == PROBE_AFTER and at_limit is None:
+            at_limit = holds_at(limit)
+            if at_limit == start_holds:
+                return limit, None
 
 
 def _holding_scale(holds, sc: Scenario, f: np.ndarray, holds_at_one: bool | None = None) -> float:
