@@ -226,20 +226,35 @@ def test_climb_and_conventional_read_as_down_and_up():
         assert parse_config(yaml.safe_dump(d), "x.yaml").cutting.down_milling is down
 
 
-def test_flexible_model_refuses_an_uncertainty_set(tmp_path, capsys):
-    """The flexible workpiece decides every criterion (the arbiter by mode acceleration:
-    tests/test_flexible_arbiter.py); an uncertainty set, whose scenarios perturb the rigid
-    body's inputs, is refused, exit 2, naming the setting, before any work."""
+def test_flexible_model_decides_over_an_uncertainty_set(tmp_path, capsys):
+    """The flexible workpiece decides over an uncertainty set as the rigid body does. The
+    friction coefficient is monotone (a smaller cone is a subset of the larger one), so a set
+    reaching down to half the configuration's fails where the restraint needs the friction:
+    at [8000, 16000] N the coarse flexible pocket holds on its nominal inputs and fails at the
+    set's lower end, by restraint, with that scenario's own utilisation (above 1) in the
+    verdict; at [12000, 20000] N it holds over the whole set."""
     d = yaml.safe_load(POCKET.read_text())
     d["workpiece"]["model"] = "flexible"
+    d["analysis"]["flexible"] = {"element_size_mm": 50.0}
+    d["analysis"]["sample_spacing_mm"] = 100.0
     cfg = write(tmp_path, d, "flex")
     unc = tmp_path / "unc.yaml"
-    unc.write_text("uncertainty:\n  friction_coefficient: [0.25, 0.35]\n")
-    for cmd in (["stability", str(cfg), "--criterion", "paper", "--uncertainty", str(unc)],
-                ["optimize", str(cfg), "--uncertainty", str(unc)]):
-        assert main(cmd + ["--no-plots"]) == 2, cmd
-        err = capsys.readouterr().err
-        assert "workpiece.model = 'flexible'" in err and "over an uncertainty set is not available" in err, err
+    mu = float(d["fixture"]["friction_coefficient"])
+    unc.write_text(f"uncertainty:\n  friction_coefficient: [{0.5 * mu:g}, {mu:g}]\n")
+
+    def stability(forces, *extra):
+        code = main(["stability", str(cfg), "--criterion", "liftoff-restraint", "--clamp-forces", forces,
+                     "--no-plots", "-o", str(tmp_path / "s.h5"), *extra])
+        return code, capsys.readouterr().out
+
+    assert stability("8000,16000")[0] == 0
+    code, out = stability("8000,16000", "--uncertainty", str(unc))
+    verdict = next(line for line in out.splitlines() if line.startswith("verdict"))
+    assert code == 3 and f"at the scenario mu {0.5 * mu:g}: restraint" in verdict, verdict
+    assert float(verdict.split("there, utilisation ")[1].split(";")[0]) > 1.0, verdict
+    with h5py.File(tmp_path / "s.h5") as h:
+        assert "friction_coefficient" in h.attrs["config_yaml"]
+    assert stability("12000,20000", "--uncertainty", str(unc))[0] == 0
 
 
 def _make(cfg, results, *args, check=True):

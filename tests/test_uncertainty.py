@@ -208,3 +208,59 @@ def test_a_walk_that_looks_at_its_limit_brackets_the_same_boundary_in_fewer_chec
     else:
         assert a < boundary <= b and b / a < 2.0
         assert calls.count(20.0) <= 1  # the limit's verdict is kept, not asked again
+
+
+def test_the_flexible_workpiece_takes_the_scenarios_inputs(flex):
+    """On the reduced FE workpiece (the coarse flexible pocket, weightless, position 0): a
+    density factor r scales its mass matrix and lowers every mode of the part on its contacts
+    by sqrt(r) exactly; a contact-stiffness factor moves each mode by its share of contact
+    strain energy, as first-order perturbation theory gives it (d omega^2 = phi^T dK phi for
+    mass-normalised modes, a second method), not by the rigid body's uniform factor: the part's
+    own bending modes barely move."""
+    from dataclasses import replace as dc_replace
+
+    import clampopt.checks.nonlinear_flexible as nf
+    from clampopt.model.statics import solve_static
+    from clampopt.model.uncertainty import SEARCHED, Scenario
+    from clampopt.model.workpiece_models import decision_setup
+
+    forces = np.array([7845.0, 15316.0])
+
+    def on_contacts(case):
+        setup = decision_setup(case, 1)
+        static = solve_static(setup.problems[0], forces)
+        return nf.modal_arbiter(case, setup, 0, static, cutoff_hz=np.inf), static
+
+    def scenario(name, value):
+        f = np.ones(len(SEARCHED))
+        f[SEARCHED.index(name)] = value
+        return Scenario(factors=tuple(f))
+
+    weightless = dc_replace(flex, gravity_m_per_s2=0.0)
+    base, static = on_contacts(weightless)
+    heavy, _ = on_contacts(perturbed(weightless, scenario("density", 1.1)))
+    assert heavy.omega2 == pytest.approx(base.omega2 / 1.1, rel=1e-9)
+    stiff, static_c = on_contacts(perturbed(weightless, scenario("contact_stiffness", 1.2)))
+    dk = static_c.stiffness_n_per_m.ravel() - static.stiffness_n_per_m.ravel()
+    b = base.wrench.T @ base.phi  # contact displacements of each mode
+    assert stiff.omega2 == pytest.approx(base.omega2 + np.einsum("ki,k,ki->i", b, dk, b), rel=5e-3)
+    share = np.einsum("ki,k,ki->i", b, static.stiffness_n_per_m.ravel(), b) / base.omega2
+    assert share.max() < 0.99 and share.min() < 0.05  # the mesh carries a part of every mode's energy
+    rise = stiff.omega2 / base.omega2
+    assert rise.max() < 1.2 and rise.min() < 1.01
+
+
+def test_a_set_no_force_within_the_bounds_holds_exits_4_naming_the_input(tmp_path, capsys):
+    """A friction range down to 0.05 leaves no clamp force up to a 30 kN ceiling that holds the
+    pocket's first pass (the nominal answer is ~17 kN): exit 4, and the message names the input
+    that makes the set infeasible before the search's own words."""
+    unc = tmp_path / "unc.yaml"
+    unc.write_text("uncertainty:\n  friction_coefficient: [0.05, 0.35]\n")
+    code = main(["optimize", str(POCKET), "--criterion", "liftoff-restraint", "--method", "rays", "--uncertainty",
+                 str(unc), "--upper-bound-ceiling-n", "30000", "--no-plots", "--no-margins", "--quiet",
+                 "-o", str(tmp_path / "o.h5")])
+    err = capsys.readouterr()
+    text = err.out + err.err
+    assert code == 4, text
+    assert "no clamp forces within the bounds hold over the uncertainty set: infeasible because of " \
+           "friction_coefficient (at 0.05)" in text, text

@@ -27,9 +27,6 @@ class Rigid:
 @WORKPIECE_MODELS.register("flexible", "hexahedral finite elements on the contact springs")
 class Flexible:
     name = "flexible"
-    #: the robust certificate's scenarios perturb the rigid body's inputs only (the arbiter runs
-    #: on it by mode acceleration: clampopt.checks.nonlinear_flexible)
-    uncertainty = False
 
     @staticmethod
     def pass_setup(case, pass_index: int, **options):

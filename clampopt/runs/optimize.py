@@ -261,8 +261,13 @@ def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:
     if lim is None:
         return run
     if not run.result.stable and m.limiting_check == "chatter":
+        over_set = run.robust is not None and run.robust.message
         message = ("the cut chatters for every clamp force within the bounds (spectral radius "
-                   f"{m.chatter_spectral_radius:.3f} at the least-violating candidate): " + "; ".join(lim.lines()))
+                   f"{m.chatter_spectral_radius:.3f} at the least-violating candidate"
+                   + (", over the set's scenarios); at the nominal inputs: " if over_set else "): ")
+                   + "; ".join(lim.lines()))
+        if over_set:  # the set's own words first: which input makes it infeasible
+            message = f"{run.robust.message}; {message}"
         return replace(run, chatter_limit=lim, result=replace(run.result, message=message))
     return replace(run, chatter_limit=lim)
 

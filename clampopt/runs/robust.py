@@ -124,8 +124,9 @@ def _on_nominal(case, k, o, run, record, certified, crit):
         if certified and run.check is not None:
             margins = with_yield(crit.verdict(margins, run.check))
     stable = bool(run.result.stable and record.verified and margins.stable)
-    result = replace(run.result, margins=margins, stable=stable,
-                     message=run.result.message or record.message)
+    # the set's words first (which input makes it infeasible), then the search's own
+    message = "; ".join(m for m in (record.message, run.result.message) if m)
+    result = replace(run.result, margins=margins, stable=stable, message=message)
     return replace(run, case=case, setup=decision_setup(uncapped(case), k), result=result, robust=record)
 
 

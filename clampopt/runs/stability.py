@@ -14,7 +14,7 @@ from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base, plot_path,
-                                   require_model, resolve_pass, verdict_text)
+                                   limiting_text, require_model, resolve_pass, verdict_text)
 
 
 
@@ -142,8 +142,33 @@ def _over_set(run: StabilityRun) -> StabilityRun:
     sc = failing_scenario(run.case, run.pass_index, run.clamp_forces_n, run.criterion, certified)
     if sc is None:
         return run
+    there, utilisation = _in_scenario(run, sc, certified)
     return replace(run, margins=replace(run.margins, stable=False, limiting_check="uncertainty set",
-                                        limiting_contact=f"the scenario {sc.describe()}"))
+                                        limiting_contact=f"the scenario {sc.describe()}: {there}",
+                                        utilization=utilisation))
+
+
+def _in_scenario(run: StabilityRun, sc, certified: bool) -> tuple[str, float]:
+    """What fails in the scenario ``sc`` at the forces the actuators apply there, ``F (1 -
+    accuracy)``, and its utilisation: the deciding checks once more on the scenario's case (the
+    verdict's utilisation is the set's, not the nominal inputs')."""
+    from clampopt.checks.criteria import with_yield
+    from clampopt.checks.nonlinear import simulate_pass_nonlinear
+    from clampopt.model.statics import StaticInfeasibleError
+    from clampopt.study.robust import scenario_case
+
+    case = scenario_case(run.case, sc)
+    applied = run.case.uncertainty.applied_forces_n(np.asarray(run.clamp_forces_n, float))
+    obj = CRITERIA.get(run.criterion)
+    try:
+        if certified:
+            ev = PassEvaluator(case, run.pass_index, obj.screen)
+            m = with_yield(obj.verdict(ev(applied), simulate_pass_nonlinear(case, ev.setup, applied)))
+        else:
+            m = PassEvaluator(case, run.pass_index, run.criterion)(applied, all_checks=True)
+    except StaticInfeasibleError:
+        return "no static equilibrium there", float("inf")
+    return f"{limiting_text(m.limiting_check, m.limiting_contact)} there", float(m.utilization)
 
 
 def _with_chatter_limit(run: StabilityRun) -> StabilityRun:
