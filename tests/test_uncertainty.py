@@ -202,12 +202,26 @@ def test_a_walk_that_looks_at_its_limit_brackets_the_same_boundary_in_fewer_chec
         calls.append(x)
         return x >= boundary
 
-    a, b = _walk(holds_at, False, up=True, limit=20.0)
+    a, b = _walk(holds_at, False, up=True, limit=20.0, probe=True)
     if boundary > 20.0:
         assert (a, b) == (20.0, None) and len(calls) == PROBE_AFTER + 1
     else:
         assert a < boundary <= b and b / a < 2.0
         assert calls.count(20.0) <= 1  # the limit's verdict is kept, not asked again
+        plain = []
+        assert _walk(lambda x: plain.append(x) or x >= boundary, False, up=True, limit=20.0) == (a, b)
+        assert len(calls) <= len(plain) + 1
+
+
+def test_a_walk_without_its_probe_finds_a_window_that_fails_again_above():
+    """Under ``contact_yield: enforce`` the verdict holds in a window of clamp scales (below it
+    a contact separates, above it one yields): the margins walk up without looking at the limit
+    (which fails too) and find the window's lower end, as before the probe."""
+    from clampopt.study.margins import _holding_scale
+
+    window = lambda sc, f: 1.05 <= f[0] <= 3.0  # noqa: E731
+    assert _holding_scale(window, None, np.array([1.0]), False) == pytest.approx(1.05, rel=0.011)
+    assert _holding_scale(window, None, np.array([1.0]), False, probe=True) == float("inf")  # why not there
 
 
 def test_the_flexible_workpiece_takes_the_scenarios_inputs(flex):
@@ -262,5 +276,6 @@ def test_a_set_no_force_within_the_bounds_holds_exits_4_naming_the_input(tmp_pat
     err = capsys.readouterr()
     text = err.out + err.err
     assert code == 4, text
-    assert "no clamp forces within the bounds hold over the uncertainty set: infeasible because of " \
-           "friction_coefficient (at 0.05)" in text, text
+    words = "no clamp forces within the bounds hold over the uncertainty set: infeasible because of " \
+            "friction_coefficient (at 0.05)"
+    assert words in text and text.index(words) < text.index("no stable clamp forces up to the bound ceiling"), text

@@ -260,8 +260,9 @@ def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:
     lim = chatter_limit(run.case, run.setup, m, run.result.clamp_forces_n, upper)
     if lim is None:
         return run
-    if not run.result.stable and m.limiting_check == "chatter":
-        over_set = run.robust is not None and run.robust.message
+    robust = run.robust
+    if not run.result.stable and m.limiting_check == "chatter" and (robust is None or robust.infeasible):
+        over_set = robust is not None  # no force within the bounds holds over the set
         message = ("the cut chatters for every clamp force within the bounds (spectral radius "
                    f"{m.chatter_spectral_radius:.3f} at the least-violating candidate"
                    + (", over the set's scenarios); at the nominal inputs: " if over_set else "): ")

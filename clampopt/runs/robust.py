@@ -107,7 +107,7 @@ def run_robust(case, k: int, o, crit, progress, start, solve):
     worst = wc.worst if wc is not None else scenarios[0]
     score = float(wc.scores.max()) if wc is not None and len(wc.scores) else float("nan")
     record = RobustRecord(list(scenarios), rnd, worst, score, tried, checked, verified, uset.clamp_accuracy.copy(),
-                          message)
+                          message, infeasible=not run.result.stable)
     return replace(_on_nominal(case, k, o, run, record, certified, crit), continuation=first.continuation)
 
 

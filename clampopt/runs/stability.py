@@ -168,6 +168,8 @@ def _in_scenario(run: StabilityRun, sc, certified: bool) -> tuple[str, float]:
             m = PassEvaluator(case, run.pass_index, run.criterion)(applied, all_checks=True)
     except StaticInfeasibleError:
         return "no static equilibrium there", float("inf")
+    if m.stable:  # the set's deciding check failed there, this re-check of every check holds: say so
+        return "its deciding check fails there", max(float(m.utilization), 1.0)
     return f"{limiting_text(m.limiting_check, m.limiting_contact)} there", float(m.utilization)
 
 

@@ -95,16 +95,18 @@ def _bracket(holds_at, lo: float, hi: float, rising: bool) -> float:
 PROBE_AFTER = 3
 
 
-def _walk(holds_at, start_holds: bool, up: bool, limit: float) -> tuple[float, float | None]:
+def _walk(holds_at, start_holds: bool, up: bool, limit: float, probe: bool = False) -> tuple[float, float | None]:
     """From 1 (where ``holds_at`` is ``start_holds``) outward, up or down, in steps whose
     excess doubles from :data:`REL_TOL` (``1.01, 1.02, 1.04, ...`` or their reciprocals), to
     ``limit`` at most: ``(a, b)``, the last value with the verdict of 1 and the first with the
     other, or ``(limit, None)`` when the verdict never changes. An answer that is its own
     minimum has its boundary within 1 %: one check finds it, where a bracket from 0.8-1.25
-    (or 1-8) takes 7-8. After :data:`PROBE_AFTER` steps with the verdict of 1 the limit is
-    checked: the same verdict there ends the walk (the verdict is monotone along the walk, the
-    module's assumption), the other lets it go on, the limit's verdict kept (a spindle mode
-    moved onto a lobe fails at every clamp scale: 4 checks instead of 12)."""
+    (or 1-8) takes 7-8. ``probe``: after :data:`PROBE_AFTER` steps with the verdict of 1 the
+    limit is checked: the same verdict there ends the walk (the verdict monotone along the walk,
+    the module's assumption), the other lets it go on, the limit's verdict kept (a spindle mode
+    moved onto a lobe fails at every clamp scale: 4 checks instead of 12). Only the holding
+    scale's walk up from a failing start probes: the other walks almost always change verdict
+    before their limit, where a probe is one check more."""
     prev, excess, steps, at_limit = 1.0, REL_TOL, 0, None
     while True:
         x = min(1.0 + excess, limit) if up else max(1.0 / (1.0 + excess), limit)
@@ -114,22 +116,25 @@ def _walk(holds_at, start_holds: bool, up: bool, limit: float) -> tuple[float, f
         if x == limit:
             return x, None
         prev, excess, steps = x, 2.0 * excess, steps + 1
-        if steps == PROBE_AFTER and at_limit is None:
+        if probe and steps == PROBE_AFTER and at_limit is None:
             at_limit = holds_at(limit)
             if at_limit == start_holds:
                 return limit, None
 
 
-def _holding_scale(holds, sc: Scenario, f: np.ndarray, holds_at_one: bool | None = None) -> float:
+def _holding_scale(holds, sc: Scenario, f: np.ndarray, holds_at_one: bool | None = None,
+                   probe: bool = False) -> float:
     """The smallest scale ``s`` with ``holds(sc, s F)``, to :data:`REL_TOL` (inf above
     :data:`HOLDING_SCALE_MAX`, 0.05 when it holds down to there); ``holds_at_one``: the verdict
-    at ``s = 1`` if known."""
+    at ``s = 1`` if known; ``probe``: the walk up from a failing start looks at its limit
+    (:func:`_walk`), for a verdict monotone in the scale: not under ``contact_yield: enforce``,
+    where a large scale fails again (the contacts yield)."""
     holds_at = lambda s: holds(sc, s * f)  # noqa: E731
     one = holds_at(1.0) if holds_at_one is None else holds_at_one
     if one:  # down to the first failing scale
         a, b = _walk(holds_at, True, up=False, limit=0.05)
         return a if b is None else _bracket(holds_at, b, a, rising=False)
-    a, b = _walk(holds_at, False, up=True, limit=HOLDING_SCALE_MAX)
+    a, b = _walk(holds_at, False, up=True, limit=HOLDING_SCALE_MAX, probe=probe)
     return float("inf") if b is None else _bracket(holds_at, a, b, rising=False)
 
 
@@ -178,6 +183,7 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
     s0 = holds.confirmed(lambda: _holding_scale(lambda sc, g: holds(sc, g, full=full), nominal, f, True),
                          lambda v: (nominal, v * f))
     sens: dict[str, float] = {}
+    probe = not case.fixture.enforce_yield  # the verdict monotone in the clamp scale (_holding_scale)
     if sensitivity and np.isfinite(s0):
         for name in SENSITIVITY_INPUTS:
             sc = sensitivity_scenario(case, name)
@@ -186,9 +192,10 @@ def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified
             if holds.active is not None or not certified:
                 # a derivative, not a certificate: on the positions that decided the search (under a
                 # fast criterion its chatter check at the positions that have failed it so far)
-                s1 = _holding_scale(holds, sc, s0 * f)
+                s1 = _holding_scale(holds, sc, s0 * f, probe=probe)
             else:
-                s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f), lambda v: (sc, v * s0 * f))  # noqa: B023
+                s1 = holds.confirmed(lambda: _holding_scale(holds, sc, s0 * f, probe=probe),  # noqa: B023
+                                     lambda v: (sc, v * s0 * f))  # noqa: B023
             sens[name] = float((s1 - 1.0) / STEP) if np.isfinite(s1) else float("inf")
     return AnswerMargins(criterion, float(factor), bool(capped), float(s0), sens, holds.calls,
                          time.perf_counter() - t0)

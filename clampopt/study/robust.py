@@ -392,6 +392,7 @@ class RobustRecord:
     verified: bool  # the last worst-case search found no failing scenario
     clamp_accuracy: np.ndarray
     message: str = ""
+    infeasible: bool = False  # no clamp forces within the bounds hold over the set
 
 
 def input_names(uset: UncertaintySet) -> list[str]:
