@@ -77,28 +77,31 @@ def test_continued_answer_independent_of_range_and_of_stored_predecessors(fast_c
 
 @pytest.mark.slow
 def test_continuation_agrees_with_the_grid_reference_on_10_passes(fast_case):
-    """10 passes spread over the study (every 48th, offsets 0-15 from their anchor: 0, 7, 14, 5,
-    12, 3, 10, 1, 8, 15): the continued norm is within 1 % of the per-pass grid optimum; along
-    each continued chain no pass jumps branch (norm within 5 % of its neighbours' mean). (20
-    passes every 24th until issue 29: the same offsets twice, half the suite's slowest test.)"""
+    """10 passes at every offset class from their anchor (0, 15; 1, 14; 3, 12; 5, 10; 7, 8), two
+    on each of five continued chains spread over the study (anchors 1, 113, 225, 337, 449): the
+    continued norm is within 1 % of the per-pass grid optimum; along each chain no pass jumps
+    branch (norm within 5 % of its neighbours' mean). (Until this stop one chain a target, 85
+    continued passes instead of 64; 20 passes every 24th until issue 29.)"""
     o = optimize_options(fast_case, criterion="liftoff-restraint")
     # a 40 N grid step: its norm within 0.03 % of the 4 N grid's at pass 97 (1.2 s against 2.2 s a pass)
     grid = optimize_options(fast_case, method="grid", criterion="liftoff-restraint", grid_tolerance_n=40.0)
-    targets = [1 + 48 * i + (7 * i) % 16 for i in range(10)]
-    targets = [min(k, 480) for k in targets]
-    worst = 0.0
-    for k in targets:
-        anchor = k - (k - 1) % 16
-        chain = list(run_optimize_passes(fast_case, list(range(anchor, k + 1)), o))
+    pairs = [(0, 15), (1, 14), (3, 12), (5, 10), (7, 8)]
+    worst, checked = 0.0, 0
+    for i, offsets in enumerate(pairs):
+        anchor = 1 + 112 * i
+        chain = list(run_optimize_passes(fast_case, list(range(anchor, anchor + max(offsets) + 1)), o))
         norms = np.array([r.result.norm_n for r in chain])
-        for i in range(1, len(norms) - 1):
-            assert abs(norms[i] / (0.5 * (norms[i - 1] + norms[i + 1])) - 1) < 0.05, (k, anchor + i)
-        ref = run_optimize(fast_case, k, grid).result
-        assert chain[-1].result.stable and ref.stable
-        rel = chain[-1].result.norm_n / ref.norm_n - 1
-        worst = max(worst, abs(rel))
-        assert abs(rel) < 0.01, (k, chain[-1].result.clamp_forces_n, ref.clamp_forces_n)
-    print(f"largest continued/grid norm difference over {len(targets)} passes: {100 * worst:.2f} %")
+        for j in range(1, len(norms) - 1):
+            assert abs(norms[j] / (0.5 * (norms[j - 1] + norms[j + 1])) - 1) < 0.05, (anchor, anchor + j)
+        for off in offsets:
+            k = anchor + off
+            ref = run_optimize(fast_case, k, grid).result
+            assert chain[off].pass_index == k and chain[off].result.stable and ref.stable
+            rel = chain[off].result.norm_n / ref.norm_n - 1
+            worst, checked = max(worst, abs(rel)), checked + 1
+            assert abs(rel) < 0.01, (k, chain[off].result.clamp_forces_n, ref.clamp_forces_n)
+    assert checked == 10
+    print(f"largest continued/grid norm difference over {checked} passes: {100 * worst:.2f} %")
 
 
 def _make(cfg, results, *args):

@@ -36,7 +36,7 @@ def _overlap(a, b, tol: float = 1.0) -> bool:
 
 def check_figure(fig, name: str) -> None:
     """The layout rules of issue 18, on a drawn figure."""
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # the layout and every text's extent, without rasterising
     r = fig.canvas.get_renderer()
     sup = fig._suptitle.get_text() if fig._suptitle is not None else ""
     assert sup.strip(), f"{name}: no title"
