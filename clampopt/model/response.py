@@ -113,8 +113,8 @@ class PassSetup:
 
 def require_rigid_setup(setup: PassSetup, what: str) -> None:
     """Raise ``ValueError`` for a flexible set-up in a computation written for the 6-DOF rigid
-    body (the nonlinear arbiter, the time domain, the screens): the commands refuse those on
-    the flexible workpiece before they get here (:func:`clampopt.runs._common.require_model`)."""
+    body (the time domain, the screens): the flexible workpiece's commands take other routes
+    before they get here (the arbiter by mode acceleration, :mod:`clampopt.checks.nonlinear_flexible`)."""
     if setup.flexible:
         raise ValueError(f"{what} integrates the rigid body: not available on the flexible workpiece's set-up")
 

@@ -57,24 +57,6 @@ def workpiece_model(case: Case, model: str | None) -> str:
     return choice(WORKPIECE_MODELS, model or case.workpiece_model, "--model")
 
 
-def require_model(case: Case, command: str, criterion: str | None = None, nonlinear: bool = False) -> None:
-    """Refuse what the workpiece model cannot decide rather than answer it silently with another
-    model (:class:`OptionError` naming the setting). Both workpiece models decide every
-    criterion, the certified one and the nonlinear check (``--verify``, ``--refine nonlinear``)
-    included (the flexible one by mode acceleration, docs/model.md 7.5), and both take an
-    uncertainty set (on the flexible one the density scales its reduced mass exactly and the
-    contact inputs act on the contact laws: docs/robustness.md); a model registered with
-    ``uncertainty = False`` would refuse a set here. ``criterion`` and ``nonlinear`` are the
-    command's request, kept for the callers' one call."""
-    from clampopt.registry import WORKPIECE_MODELS
-
-    model = WORKPIECE_MODELS.get(case.workpiece_model)
-    if case.uncertainty is not None and not getattr(model, "uncertainty", True):
-        raise OptionError(
-            f"workpiece.model = {case.workpiece_model!r}: `{command}` over an uncertainty set is not available on "
-            "this workpiece model; remove the uncertainty section or --uncertainty, or set workpiece.model: rigid")
-
-
 def plot_base(path: str | Path, default_name: str) -> Path:
     """The result-file path the plots are named after: ``path`` itself, or
     ``path/default_name`` when ``path`` is an existing folder."""

@@ -20,7 +20,7 @@ from clampopt.io import chatter_results, plots, results, robust_results
 from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA, OPTIMIZERS
-from clampopt.runs._common import OptionError, choice, headline, plot_base, plot_path, require_model, resolve_pass
+from clampopt.runs._common import OptionError, choice, headline, plot_base, plot_path, resolve_pass
 from clampopt.runs.stability import criterion_name, plot_checks
 from clampopt.study.certify import CertifiedResult, certify
 from clampopt.study.optimize import OptimizeResult, Settings, optimize, with_chatter_rounds
@@ -65,7 +65,6 @@ def optimize_options(case: Case, method: str | None = None, criterion: str | Non
     option). ``settings_overrides``: fields of :class:`~clampopt.study.optimize.Settings`
     (``seed``, ``particles``, ``upper_bound_n``, ...; ``None`` keeps the configuration's)."""
     crit = criterion_name(case, criterion)
-    require_model(case, "optimize", crit, nonlinear=bool(verify or refine))
     meth = choice(OPTIMIZERS, method or case.optimizer.method, "--method")
     try:
         settings = Settings.from_spec(case.optimizer, **settings_overrides)

@@ -14,7 +14,7 @@ from clampopt.model.case import Case
 from clampopt.model.response import PassSetup
 from clampopt.registry import CRITERIA
 from clampopt.runs._common import (CHECK_WORDS, OptionError, choice, clamp_forces, headline, plot_base, plot_path,
-                                   limiting_text, require_model, resolve_pass, verdict_text)
+                                   limiting_text, resolve_pass, verdict_text)
 
 
 
@@ -107,7 +107,6 @@ def run_stability(case: Case, pass_index: int | str = 1, clamp_forces_n=None, cr
     k = resolve_pass(case, pass_index)
     forces = clamp_forces(case, clamp_forces_n)
     crit = criterion_name(case, criterion)
-    require_model(case, "stability", crit)
     obj = CRITERIA.get(crit)
     if not getattr(obj, "certified", False):
         from clampopt.checks.harmonics import harmonics_coverage
@@ -195,7 +194,6 @@ def holds(case: Case, pass_index: int | str, clamp_forces_n, criterion: str | No
     k = resolve_pass(case, pass_index)
     forces = clamp_forces(case, clamp_forces_n)
     crit = criterion_name(case, criterion)
-    require_model(case, "stability", crit)
     obj = CRITERIA.get(crit)
     if case.uncertainty is not None:  # over the set (docs/robustness.md)
         from clampopt.runs.robust import holds_over_set
