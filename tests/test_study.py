@@ -21,7 +21,7 @@ import yaml
 from clampopt.cli import main
 from clampopt.io.config import ConfigError, parse_config
 
-from .conftest import POCKET, ROOT
+from .conftest import COARSE_FLEXIBLE, POCKET, ROOT
 
 EXIT_MISSING_PASSES = 6
 
@@ -234,9 +234,8 @@ def test_flexible_model_decides_over_an_uncertainty_set(tmp_path, capsys):
     set's lower end, by restraint, with that scenario's own utilisation (above 1) in the
     verdict; at [12000, 20000] N it holds over the whole set."""
     d = yaml.safe_load(POCKET.read_text())
-    d["workpiece"]["model"] = "flexible"
-    d["analysis"]["flexible"] = {"element_size_mm": 50.0}
-    d["analysis"]["sample_spacing_mm"] = 100.0
+    d["workpiece"].update(COARSE_FLEXIBLE["workpiece"])  # the coarse flexible pocket (tests/conftest.py)
+    d["analysis"].update(COARSE_FLEXIBLE["analysis"])
     cfg = write(tmp_path, d, "flex")
     unc = tmp_path / "unc.yaml"
     mu = float(d["fixture"]["friction_coefficient"])
