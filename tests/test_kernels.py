@@ -15,12 +15,14 @@ from clampopt.kernels.cutting import ToolParams, tool_force, tool_force_referenc
 from clampopt.kernels.nonlinear import (ContactOutput, ContactParams, NonlinearStepping, NonlinearSystem,
                                         TangentialState, contact_forces, integrate_contact_nonlinear)
 from clampopt.kernels.nonlinear_reference import contact_forces_reference, integrate_contact_nonlinear_reference
-from clampopt.kernels.restraint import (FacetLoads, InstantLP, call_instant_lp_min, instant_lp_min_reference,
+from clampopt.kernels.restraint import (FacetLoads, InstantLP, call_instant_lp_min, instant_lp_min,
+                                       instant_lp_min_reference,
                                        bounded_min_ratio, bounded_min_ratio_reference,
                                        call_bounded_min_ratio)
-from clampopt.kernels.statics import (BarrierSchedule, EnergyParams, barrier_solve, call_barrier_solve,
-                                      centring_derivatives, centring_derivatives_reference, centring_value,
-                                      centring_value_reference, energy_reference)
+from clampopt.kernels.statics import (BarrierSchedule, EnergyParams, barrier_solve, block_workspace,
+                                      call_barrier_solve, centring_derivatives, centring_derivatives_reference,
+                                      centring_value, centring_value_reference, energy_reference,
+                                      newton_direction_blocks)
 from clampopt.kernels.timedomain import (PassMatrices, Stepping, integrate_linear_pass,
                                          integrate_linear_pass_reference)
 from clampopt.model.cutting import cutting_force_pass_frame, tool_params
@@ -229,6 +231,35 @@ def test_barrier_solve_matches_scipy_on_a_small_problem(flexible):
     np.testing.assert_allclose(x.ravel(), res.x, rtol=0.0, atol=1e-4 * np.abs(x).max())
 
 
+@pytest.mark.parametrize("edge", [0.5, 1 - 1e-4])
+def test_block_elimination_step_equals_the_dense_kkt_solve(edge):
+    """The rigid workpiece's Newton step by block elimination (3x3 blocks, Schur complement)
+    against ``numpy.linalg.solve`` on the whole KKT matrix, at barrier weights from 1e-3 to
+    1e12, contacts at ``edge`` of their friction cone (KKT condition numbers 3e3 to 4e9):
+    equal within the forward-error bound both methods share (10 cond(KKT) eps; observed
+    1e-8 at the worst, 1e-12 below condition 1e8). On the examples' statics the two give the
+    same Newton steps and solutions (docs/performance.md)."""
+    rng = np.random.default_rng(17)
+    n_c, m = 8, 8
+    e = energy_params(rng, n_c, capped=True)
+    x = interior_point(rng, e)
+    x[2:, :2] *= edge * np.sqrt(e.mu2[2:])[:, None] * x[2:, 2:3] / np.linalg.norm(x[2:, :2], axis=1, keepdims=True)
+    a = rng.normal(0.0, 1.0, (m, 3 * n_c))
+    nv = 3 * n_c
+    grad, kkt = np.zeros(nv), np.zeros((nv + m, nv + m))
+    kkt[:nv, nv:], kkt[nv:, :nv] = a.T, a
+    r = rng.normal(0.0, 1.0, m)
+    for t in (1e-3, 1.0, 1e6, 1e12):
+        centring_derivatives(x, t, e, grad, kkt)
+        dense = np.linalg.solve(kkt, np.concatenate([-grad, -r]))
+        sol = np.zeros(nv + m)
+        assert newton_direction_blocks(kkt, a, grad, r, sol, block_workspace(nv, m))
+        bound = 10 * np.linalg.cond(kkt) * np.finfo(float).eps
+        assert bound < 1e-4  # the comparison means something
+        np.testing.assert_allclose(sol[:nv], dense[:nv], rtol=0, atol=bound * np.abs(dense[:nv]).max())
+        np.testing.assert_allclose(sol[nv:], dense[nv:], rtol=0, atol=bound * np.abs(dense[nv:]).max())
+
+
 # --------------------------------------------------------------------------- nonlinear
 
 
@@ -353,6 +384,35 @@ def test_instant_lp_matches_linprog_on_random_programmes():
     ref = instant_lp_min_reference(lp)
     assert got[-1] == np.inf and ref[-1] == np.inf
     np.testing.assert_allclose(got, ref, rtol=1e-6)
+
+
+def test_pruned_instants_give_the_full_scans_minimum():
+    """The restraint LP solved only at the instants the gauge bound cannot rule out
+    (``instant_lp_min(prune=True)``, the default) against every instant solved and against
+    ``linprog``: groups whose weights differ slightly (a pass: the direction gauges carried from
+    group to group) and strongly (solved afresh), loads of several harmonics."""
+    rng = np.random.default_rng(37)
+    n_cone, n_cl, n_s, n_g, n_t = 24, 2, 8, 8, 64
+    a = np.zeros((6 + n_cl, n_cone + n_cl * n_s))
+    a[:6] = rng.normal(0.0, 1.0, (6, a.shape[1]))
+    a[2, :n_cone] = np.abs(a[2, :n_cone]) + 0.3  # locators push up, clamps down: a bounded load factor
+    a[2, n_cone:] = -np.abs(a[2, n_cone:]) - 0.3
+    for j in range(n_cl):
+        a[6 + j, n_cone + j * n_s: n_cone + (j + 1) * n_s] = 1.0
+    x0 = np.concatenate([rng.uniform(0, 1, n_cone)] + [rng.dirichlet(np.ones(n_s)) for _ in range(n_cl)])
+    b = np.tile(a @ x0, (n_g, 1))
+    b[:4, :6] += 1e-3 * rng.normal(0.0, 1.0, (4, 6)) * np.abs(b[:4, :6]).max()  # a pass: slightly
+    b[4:, :6] = np.array([a[:6] @ np.concatenate([rng.uniform(0, 1, n_cone), x0[n_cone:]]) for _ in range(4)])
+    phase = 2 * np.pi * np.arange(n_t)[:, None] / n_t
+    loads = np.zeros((n_g, n_t, 6 + n_cl))
+    for k in (1, 2, 5):
+        loads[..., :6] += (rng.normal(0, 1, (n_g, 1, 6)) * np.cos(k * phase)
+                           + rng.normal(0, 1, (n_g, 1, 6)) * np.sin(k * phase)) / k
+    lp = InstantLP(a, b, loads, 1e-10)
+    pruned, full = instant_lp_min(lp, True), instant_lp_min(lp, False)
+    assert np.all(np.isfinite(full)) and np.all(full > 0)
+    np.testing.assert_allclose(pruned, full, rtol=1e-9)
+    np.testing.assert_allclose(pruned, instant_lp_min_reference(lp), rtol=1e-6)
 
 
 # --------------------------------------------------------------------------- chatter

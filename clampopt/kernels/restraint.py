@@ -188,14 +188,13 @@ def _cost_row(t, basis, lam_col):
 
 
 @njit(cache=True)
-def _phase2(t, basis, n_c, tol):
-    """Phase 2 of ``max lambda`` (lambda the last real column) from a feasible tableau.
-    Returns (lambda, status)."""
+def _phase2(t, basis, n_c, tol, allowed):
+    """Phase 2 of ``max lambda`` (lambda the last real column) from a feasible tableau;
+    ``allowed``: the real columns (True) and the artificials (False). Returns (lambda,
+    status)."""
     n_r = t.shape[0] - 1
     lam_col = n_c - 1
     _cost_row(t, basis, lam_col)
-    allowed = np.zeros(t.shape[1] - 1, np.bool_)
-    allowed[:n_c] = True
     status = _simplex(t, basis, allowed, tol, 2000)
     if status == 1:
         return np.inf, 1
@@ -206,18 +205,25 @@ def _phase2(t, basis, n_c, tol):
 
 
 @njit(cache=True)
-def _new_instant(t, basis, signs, a_lam, b, tol, new_rhs):
+def _new_instant(t, basis, signs, a_lam, b, tol, new_rhs, w):
     """Carry the previous instant's optimal tableau over to this instant's lambda column
     ``a_lam``: its tableau entries ``B^-1 D a_lam`` replace the old column, which (when basic)
     is exchanged for the new one by one pivot; with ``new_rhs`` the right-hand side is
-    recomputed as ``B^-1 D b``. False when the basis becomes singular or primal infeasible."""
+    recomputed as ``B^-1 D b``. False when the basis becomes singular or primal infeasible.
+    ``w``: work, n_r."""
     n_r = t.shape[0] - 1
     n_c = t.shape[1] - 1 - n_r
     lam_col = n_c - 1
-    art = np.ascontiguousarray(t[:n_r, n_c:n_c + n_r])
-    w = art @ (signs * a_lam)
-    if new_rhs:
-        t[:n_r, -1] = art @ (signs * b)
+    rhs_col = t.shape[1] - 1
+    for i in range(n_r):  # w = B^-1 D a_lam (and B^-1 D b): the artificial block is B^-1 D
+        v = 0.0
+        vb = 0.0
+        for k in range(n_r):
+            v += t[i, n_c + k] * (signs[k] * a_lam[k])
+            vb += t[i, n_c + k] * (signs[k] * b[k])
+        w[i] = v
+        if new_rhs:
+            t[i, rhs_col] = vb
     p = -1
     for i in range(n_r):
         if basis[i] == lam_col:
@@ -286,12 +292,66 @@ def _primal_feasible(t, tol):
 
 
 @njit(cache=True)
-def instant_lp_min(lp):
+def _solve_at(t, basis, signs, ok, a_full, col, b, tol, new_rhs, w, allowed):
+    """The LP ``max lambda: A x + lambda col = b`` warm-started from the tableau ``t`` when
+    ``ok`` (:func:`_new_instant`), else cold (:func:`_cold`). Returns the tableau, basis,
+    signs, the simplex status (0 optimal, 1 unbounded: either leaves a primal-feasible tableau
+    to start the next solve from; -1 cold start infeasible) and ``lambda`` (``-inf``: ``b``
+    itself is infeasible)."""
+    n_x = a_full.shape[1] - 1
+    a_full[:, n_x] = col
+    if ok:
+        ok = _new_instant(t, basis, signs, col, b, tol, new_rhs, w)
+    if not ok:
+        t, basis, signs = _cold(a_full, b, tol)
+        if basis.shape[0] == 0:
+            return t, basis, signs, -1, -np.inf
+    lam, status = _phase2(t, basis, n_x + 1, tol, allowed)
+    return t, basis, signs, status, lam
+
+
+@njit(cache=True)
+def _tighten(gb, solved, m_g, s, lam_s, gam_up, gam_down):
+    """Lower the upper bounds ``gb[t]`` of the gauge ``gamma(-m_t) = 1 / lambda(t)`` with the
+    solved instant ``s`` (see :func:`instant_lp_min`)."""
+    if not lam_s > 0.0:
+        return
+    inv = 0.0 if lam_s == np.inf else 1.0 / lam_s
+    for tt in range(m_g.shape[0]):
+        if solved[tt]:
+            continue
+        v = inv
+        for i in range(6):
+            d = m_g[s, i] - m_g[tt, i]  # component i of (-m_t) - (-m_s)
+            if d > 0.0:
+                v += d * gam_up[i]
+            elif d < 0.0:
+                v -= d * gam_down[i]
+        if v < gb[tt]:
+            gb[tt] = v
+
+
+@njit(cache=True)
+def instant_lp_min(lp, prune=True):
     """min over each group's instants of the restraint LP's optimum ``lambda`` (n_g,),
-    warm-started from the previous instant's optimal tableau (:func:`_new_instant`, also
+    warm-started from the previous solve's optimal tableau (:func:`_new_instant`, also
     across groups: only the right-hand side changes), a cold two-phase start when it does not
-    fit and after every ``refresh`` instants (clears the rounding the pivots accumulate);
-    ``inf`` unbounded, ``-inf`` when the weight alone cannot be held."""
+    fit and after every ``refresh`` solves (clears the rounding the pivots accumulate);
+    ``inf`` unbounded, ``-inf`` when the weight alone cannot be held.
+
+    ``prune``: instants that cannot hold the minimum are not solved (an exact bound, the same
+    minimum). ``lambda(t) = max{lambda: b + lambda v in K}`` for ``v = -m_t`` and the convex
+    cone ``K = A x, x >= 0``, so ``1 / lambda`` is the gauge ``gamma`` of the convex set
+    ``K - b`` (which holds 0), sublinear (Rockafellar, Convex Analysis, Thm. 4.5): from a
+    solved instant ``s``, ``gamma(v_t) <= gamma(v_s) + sum_i |v_t - v_s|_i gamma(+-e_i)``,
+    with the gauges of the twelve wrench directions ``+-e_i``. These are solved for one
+    group's weight ``b_ref`` and carried to the next groups' (sublinearity again: ``gamma_b(u)
+    <= gamma_ref(u) / (1 - gamma_ref(b - b_ref))``), solved afresh once that factor passes 2. An
+    instant whose bound ``1 / gamma`` is at least the least ``lambda`` found is skipped;
+    the first instant solved is the largest load, the rest follow in time order (neighbours
+    warm-start each other).
+    Measured on the pocket's pass 1 (21 x 64 instants, a random candidate): 509 LP solves
+    instead of 1344 (docs/performance.md)."""
     refresh = 256
     a, b_all, m, tol = lp.a, lp.b, lp.loads, lp.tol
     n_r, n_x = a.shape
@@ -303,21 +363,100 @@ def instant_lp_min(lp):
     t = np.zeros((1, 1))
     basis = np.empty(0, np.int64)
     signs = np.ones(n_r)
+    w = np.zeros(n_r)
+    allowed = np.zeros(n_x + 1 + n_r, np.bool_)
+    allowed[:n_x + 1] = True
+    col = np.zeros(n_r)
+    gam_up = np.zeros(6)
+    gam_down = np.zeros(6)
+    gb = np.empty(n_t)
+    solved = np.zeros(n_t, np.bool_)
+    n_solved = 0
+    dir_t = np.zeros((12, n_r + 1, n_x + 1 + n_r + 1))
+    dir_basis = np.zeros((12, n_r), np.int64)
+    dir_signs = np.ones((12, n_r))
+    dir_ok = np.zeros(12, np.bool_)
+    dir_solves = np.zeros(12, np.int64)
+    have_ref = False
+    b_ref = np.zeros(n_r)
+    ref_up = np.zeros(6)
+    ref_down = np.zeros(6)
     for g in range(n_g):
         b = b_all[g].copy()
-        for tt in range(n_t):
-            a_full[:, n_x] = m[g, tt]
-            if ok:
-                ok = _new_instant(t, basis, signs, m[g, tt], b, tol, tt == 0)
-            if not ok:
-                t, basis, signs = _cold(a_full, b, tol)
-                if basis.shape[0] == 0:
-                    out[g] = -np.inf
+        m_g = m[g]
+        if not prune:
+            for tt in range(n_t):
+                t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[tt], b, tol, tt == 0, w,
+                                                         allowed)
+                n_solved += 1
+                ok = status == 0 and n_solved % refresh != 0
+                if lam < out[g]:
+                    out[g] = lam
+                if lam == -np.inf:
                     break
-            lam, status = _phase2(t, basis, n_x + 1, tol)
-            ok = status == 0 and (tt + 1) % refresh != 0
-            if lam < out[g]:
-                out[g] = lam
+            continue
+        first, big = 0, -1.0
+        for tt in range(n_t):
+            v = 0.0
+            for i in range(6):
+                v += m_g[tt, i] * m_g[tt, i]
+            if v > big:
+                first, big = tt, v
+        t, basis, signs, status, best = _solve_at(t, basis, signs, ok, a_full, m_g[first], b, tol, True, w, allowed)
+        n_solved += 1
+        ok = status == 0 and n_solved % refresh != 0
+        if best == -np.inf or n_t == 1:
+            out[g] = best
+            continue
+        shift = 0.0  # gamma_ref(b - b_ref) bounded by the reference's direction gauges
+        if have_ref:
+            for i in range(6):
+                d = b[i] - b_ref[i]
+                shift += d * ref_up[i] if d > 0.0 else -d * ref_down[i]
+        if not (have_ref and shift < 0.5):  # the direction gauges at this group's weight
+            for i in range(6):  # (lambda column -u), each warm from its own tableau
+                for side in range(2):
+                    d = 2 * i + side
+                    col[:] = 0.0
+                    col[i] = -1.0 if side == 0 else 1.0
+                    td, bd, sd, status, lam = _solve_at(dir_t[d], dir_basis[d], dir_signs[d], dir_ok[d], a_full,
+                                                        col, b, tol, True, w, allowed)
+                    dir_solves[d] += 1
+                    dir_ok[d] = (status == 0 or status == 1) and dir_solves[d] % refresh != 0
+                    if dir_ok[d] and td.shape[0] == n_r + 1:
+                        dir_t[d] = td
+                        dir_basis[d] = bd
+                        dir_signs[d] = sd
+                    gam = 0.0 if lam == np.inf else (1.0 / lam if lam > 0.0 else np.inf)
+                    if side == 0:
+                        ref_up[i] = gam
+                    else:
+                        ref_down[i] = gam
+            b_ref[:] = b
+            have_ref = True
+            shift = 0.0
+        for i in range(6):  # gamma_b(u) <= gamma_ref(u) / (1 - gamma_ref(b - b_ref))
+            gam_up[i] = ref_up[i] / (1.0 - shift)
+            gam_down[i] = ref_down[i] / (1.0 - shift)
+        gb[:] = np.inf
+        solved[:] = False
+        solved[first] = True
+        _tighten(gb, solved, m_g, first, best, gam_up, gam_down)
+        for step in range(1, n_t):  # in time order from the first (neighbours warm-start well)
+            nxt = (first + step) % n_t
+            if not best > 0.0:
+                break
+            if not gb[nxt] > (1.0 / best if best < np.inf else 0.0):
+                continue  # lambda(nxt) >= 1 / gb[nxt] >= best: it cannot hold the minimum
+            t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[nxt], b, tol, False, w,
+                                                     allowed)
+            n_solved += 1
+            ok = status == 0 and n_solved % refresh != 0
+            solved[nxt] = True
+            if lam < best:
+                best = lam
+            _tighten(gb, solved, m_g, nxt, lam, gam_up, gam_down)
+        out[g] = best
     return out
 
 

@@ -136,10 +136,142 @@ def centring_derivatives(x, t, e, grad, kkt):
 
 
 @njit(cache=True)
+def _lu_inplace(mat, piv, n):
+    """LU factors of the leading n x n of ``mat`` in place, partial pivoting (``piv``); False
+    when singular."""
+    for c in range(n):
+        p = c
+        for k in range(c + 1, n):
+            if abs(mat[k, c]) > abs(mat[p, c]):
+                p = k
+        piv[c] = p
+        if mat[p, c] == 0.0:
+            return False
+        if p != c:
+            for l in range(n):
+                mat[c, l], mat[p, l] = mat[p, l], mat[c, l]
+        for k in range(c + 1, n):
+            f = mat[k, c] / mat[c, c]
+            mat[k, c] = f
+            for l in range(c + 1, n):
+                mat[k, l] -= f * mat[c, l]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(mat, piv, n, x, off):
+    """Solve with :func:`_lu_inplace`'s factors, ``x[off:off + n]`` in place."""
+    for c in range(n):  # the row exchanges in their order (the factors' rows were exchanged whole)
+        p = piv[c]
+        if p != c:
+            x[off + c], x[off + p] = x[off + p], x[off + c]
+    for c in range(n):
+        for k in range(c + 1, n):
+            x[off + k] -= mat[k, c] * x[off + c]
+    for c in range(n - 1, -1, -1):
+        s = x[off + c]
+        for l in range(c + 1, n):
+            s -= mat[c, l] * x[off + l]
+        x[off + c] = s / mat[c, c]
+
+
+@njit(cache=True)
+def _block_factor(kkt, a, blk, bpiv, w, schur, piv, col):
+    """Factor the KKT matrix of a block-diagonal ``H`` (see :func:`newton_direction_blocks`):
+    the LU factors of every 3x3 block ``H_i`` (into ``blk`` (n_c, 3, 3), pivots ``bpiv``),
+    ``W = H^-1 A^T`` (into ``w``, 3 n_c x m) and the LU factors (``piv``) of the Schur
+    complement ``S = A W`` (into ``schur``). ``col``: work, 3. False when singular."""
+    nv = w.shape[0]
+    m = a.shape[0]
+    for i in range(nv // 3):
+        j = 3 * i
+        b = blk[i]
+        for r in range(3):
+            for c in range(3):
+                b[r, c] = kkt[j + r, j + c]
+        if not _lu_inplace(b, bpiv[i], 3):
+            return False
+        for k in range(m):
+            col[0], col[1], col[2] = a[k, j], a[k, j + 1], a[k, j + 2]
+            _lu_solve(b, bpiv[i], 3, col, 0)
+            w[j, k], w[j + 1, k], w[j + 2, k] = col[0], col[1], col[2]
+    for k in range(m):
+        for l in range(m):
+            v = 0.0
+            for q in range(nv):
+                v += a[k, q] * w[q, l]
+            schur[k, l] = v
+    return _lu_inplace(schur, piv, m)
+
+
+@njit(cache=True)
+def _block_solve(blk, bpiv, w, schur, piv, a, u, v, out):
+    """``[[H, A^T], [A, 0]] (dx, nu) = (u, v)`` from :func:`_block_factor`'s factors, into
+    ``out``: ``S nu = A H^-1 u - v``, ``dx = H^-1 u - W nu``."""
+    nv = w.shape[0]
+    m = w.shape[1]
+    for q in range(nv):
+        out[q] = u[q]
+    for i in range(nv // 3):  # H^-1 u
+        _lu_solve(blk[i], bpiv[i], 3, out, 3 * i)
+    for k in range(m):
+        s = -v[k]
+        for q in range(nv):
+            s += a[k, q] * out[q]
+        out[nv + k] = s
+    _lu_solve(schur, piv, m, out, nv)
+    for q in range(nv):
+        s = out[q]
+        for k in range(m):
+            s -= w[q, k] * out[nv + k]
+        out[q] = s
+
+
+@njit(cache=True)
+def newton_direction_blocks(kkt, a, grad, r, sol, ws):
+    """The Newton step of the KKT system ``[[H, A^T], [A, 0]] (dx, nu) = (-g, -r)`` for a
+    block-diagonal ``H`` (3x3 blocks: the rigid workpiece) by block elimination (Boyd &
+    Vandenberghe, Section 10.4.2): the blocks' Cholesky factors, the Schur complement ``S =
+    A H^-1 A^T`` (m x m), and one step of iterative refinement on the whole KKT system (the
+    barrier makes ``H`` ill-conditioned near the cone boundary; refined, the step agrees with
+    the dense solve to its own round-off, tests/test_kernels.py). Into ``sol`` (dx, nu);
+    ``ws``: the work arrays of :func:`block_workspace`. False when the factorisation fails
+    (the caller falls back to the dense solve)."""
+    blk, bpiv, w, schur, piv, u, v, col, corr = ws
+    if not _block_factor(kkt, a, blk, bpiv, w, schur, piv, col):
+        return False
+    nv = grad.shape[0]
+    m = a.shape[0]
+    for q in range(nv):
+        u[q] = -grad[q]
+    for k in range(m):
+        v[k] = -r[k]
+    _block_solve(blk, bpiv, w, schur, piv, a, u, v, sol)
+    return True
+
+
+@njit(cache=True)
+def block_workspace(nv, m):
+    """Work arrays of :func:`newton_direction_blocks` for ``nv = 3 n_c`` unknowns and ``m``
+    equality constraints."""
+    return (np.zeros((nv // 3, 3, 3)), np.zeros((nv // 3, 3), np.int64), np.zeros((nv, m)), np.zeros((m, m)),
+            np.zeros(m, np.int64), np.zeros(nv), np.zeros(m), np.zeros(3), np.zeros(nv + m))
+
+
+@njit(cache=True)
+def _trial(x, s, dx, out):
+    """out = x + s dx (``out`` may be ``x``)."""
+    for i in range(x.shape[0]):
+        for j in range(3):
+            out[i, j] = x[i, j] + s * dx[i, j]
+
+
+@njit(cache=True)
 def barrier_solve(x0, a, b, e, sched):
     """Log-barrier interior-point method with (infeasible-start) Newton centring steps on
     the KKT system [[H, A^T], [A, 0]] for ``min Pi_c(x)`` subject to ``A x = b`` and the
-    barrier's inequalities (Boyd & Vandenberghe Alg. 10.2 and 11.1).
+    barrier's inequalities (Boyd & Vandenberghe Alg. 10.2 and 11.1; the step by block
+    elimination, their Section 10.4.2, when ``H`` is block-diagonal, densely otherwise).
 
     Returns (x, newton_steps, final t, the centred point at t_final * warm_ratio, status);
     status 0 converged, 1 Newton step limit."""
@@ -151,7 +283,12 @@ def barrier_solve(x0, a, b, e, sched):
     kkt[nv:, :nv] = a
     grad = np.zeros(nv)
     rhs = np.zeros(nv + m)
+    sol = np.zeros(nv + m)
+    blocks = e.flex.shape[0] == 0  # rigid: H block-diagonal, the step by block elimination
+    ws = block_workspace(nv, m)
+    r = np.zeros(m)
     x = x0.copy()
+    xt = x0.copy()
     central = x0.copy()
     have_central = False
     b_scale = max(np.max(np.abs(b)), 1.0)
@@ -169,10 +306,17 @@ def barrier_solve(x0, a, b, e, sched):
         for _ in range(100):
             centring_derivatives(x, t, e, grad, kkt)
             xf = x.ravel()
-            r = a @ xf - b
-            rhs[:nv] = -grad
-            rhs[nv:] = -r
-            sol = np.linalg.solve(kkt, rhs)
+            r_max = 0.0
+            for k in range(m):  # the equilibrium residual A x - b
+                v = -b[k]
+                for q in range(nv):
+                    v += a[k, q] * xf[q]
+                r[k] = v
+                r_max = max(r_max, abs(v))
+            if not (blocks and newton_direction_blocks(kkt, a, grad, r, sol, ws)):
+                rhs[:nv] = -grad
+                rhs[nv:] = -r
+                sol[:] = np.linalg.solve(kkt, rhs)
             dx = sol[:nv].reshape(n, 3)
             steps += 1
             # Newton decrement dx^T H dx = -g.dx + nu.r (from the KKT rows)
@@ -181,19 +325,25 @@ def barrier_solve(x0, a, b, e, sched):
                 lam2 -= grad[k] * sol[k]
             for k in range(m):
                 lam2 += sol[nv + k] * r[k]
-            feasible = np.max(np.abs(r)) <= 1e-10 * b_scale
+            feasible = r_max <= 1e-10 * b_scale
             s = 1.0
             if feasible and lam2 > 1e-4:
                 f_now = centring_value(x, t, e)
                 slope = 0.0
                 for k in range(nv):
                     slope += grad[k] * sol[k]
-                while s > 1e-12 and centring_value(x + s * dx, t, e) > f_now + 0.25 * s * slope:
+                while s > 1e-12:
+                    _trial(x, s, dx, xt)
+                    if centring_value(xt, t, e) <= f_now + 0.25 * s * slope:
+                        break
                     s *= 0.5
             else:
-                while s > 1e-12 and not np.isfinite(centring_value(x + s * dx, t, e)):
+                while s > 1e-12:
+                    _trial(x, s, dx, xt)
+                    if np.isfinite(centring_value(xt, t, e)):
+                        break
                     s *= 0.5
-            x = x + s * dx
+            _trial(x, s, dx, x)
             if steps > sched.max_newton:
                 return x, steps, t, central, 1
             if lam2 < tol and feasible:
