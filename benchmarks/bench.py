@@ -323,6 +323,32 @@ def bench_restraint() -> None:
             print(f"  {n} clamps ({6 + n:2d} contacts), {method:6s}: set-up {t_set * 1e3:8.1f} ms, evaluation "
                   f"{1e3 * statistics.median(t_eval):6.1f} ms median, {1e3 * min(t_eval):5.1f} ms min "
                   f"(statics + response alone {1e3 * statistics.median(t_resp):5.1f} ms median)")
+            if method == "lp":
+                bench_lp_pruning(ev, cand)
+
+
+def bench_lp_pruning(ev, candidates) -> None:
+    """The restraint LP kernel alone on each candidate's programme: only the instants the gauge
+    bound cannot rule out (the default) against every instant, alternately (same load)."""
+    from clampopt.checks import restraint as rs
+    from clampopt.kernels.restraint import InstantLP, instant_lp_min
+
+    captured = []
+    real = rs.call_instant_lp_min
+    rs.call_instant_lp_min = lambda lp: captured.append(InstantLP(*lp)) or real(lp)
+    try:
+        for f in candidates:
+            ev(f, all_checks=False)
+    finally:
+        rs.call_instant_lp_min = real
+    t = {True: [], False: []}
+    for lp in captured:
+        for prune in (True, False):
+            t0 = time.perf_counter()
+            instant_lp_min(lp, prune)
+            t[prune].append(time.perf_counter() - t0)
+    print(f"      the LP kernel alone: {1e3 * statistics.median(t[True]):5.2f} ms median, the instants the gauge "
+          f"bound rules out skipped; every instant solved {1e3 * statistics.median(t[False]):5.2f} ms")
 
 
 def bench_toolpath(case) -> None:
