@@ -311,6 +311,34 @@ def _solve_at(t, basis, signs, ok, a_full, col, b, tol, new_rhs, w, allowed):
 
 
 @njit(cache=True)
+def _ray_bounds(t, basis, signs, col):
+    """Whether the optimal tableau's dual ray bounds a new lambda column ``col`` (the test of
+    :func:`_new_instant`; True when lambda is not basic)."""
+    n_r = t.shape[0] - 1
+    n_c = t.shape[1] - 1 - n_r
+    for p in range(n_r):
+        if basis[p] == n_c - 1:
+            v = 0.0
+            for k in range(n_r):
+                v += t[p, n_c + k] * (signs[k] * col[k])
+            return v >= 1e-9
+    return True
+
+
+@njit(cache=True)
+def _warm_start_for(t, basis, signs, ok, col, dir_t, dir_basis, dir_signs, dir_ok):
+    """The tableau to warm-start a solve with lambda column ``col`` from: the current one when
+    its dual ray bounds ``col``, else a copy of a direction tableau whose ray does (cheaper
+    than the cold start the current one would need). Returns (t, basis, signs, ok, new_rhs)."""
+    if not ok or _ray_bounds(t, basis, signs, col):
+        return t, basis, signs, ok, False
+    for d in range(dir_t.shape[0]):
+        if dir_ok[d] and _ray_bounds(dir_t[d], dir_basis[d], dir_signs[d], col):
+            return dir_t[d].copy(), dir_basis[d].copy(), dir_signs[d].copy(), True, True
+    return t, basis, signs, ok, False
+
+
+@njit(cache=True)
 def _tighten(gb, solved, m_g, s, lam_s, gam_up, gam_down):
     """Lower the upper bounds ``gb[t]`` of the gauge ``gamma(-m_t) = 1 / lambda(t)`` with the
     solved instant ``s`` (see :func:`instant_lp_min`)."""
@@ -402,6 +430,8 @@ def instant_lp_min(lp, prune=True):
                 v += m_g[tt, i] * m_g[tt, i]
             if v > big:
                 first, big = tt, v
+        t, basis, signs, ok, _ = _warm_start_for(t, basis, signs, ok, m_g[first], dir_t, dir_basis, dir_signs,
+                                                 dir_ok)
         t, basis, signs, status, best = _solve_at(t, basis, signs, ok, a_full, m_g[first], b, tol, True, w, allowed)
         n_solved += 1
         ok = status == 0 and n_solved % refresh != 0
@@ -448,7 +478,9 @@ def instant_lp_min(lp, prune=True):
                 break
             if not gb[nxt] > (1.0 / best if best < np.inf else 0.0):
                 continue  # lambda(nxt) >= 1 / gb[nxt] >= best: it cannot hold the minimum
-            t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[nxt], b, tol, False, w,
+            t, basis, signs, ok, new_rhs = _warm_start_for(t, basis, signs, ok, m_g[nxt], dir_t, dir_basis,
+                                                           dir_signs, dir_ok)
+            t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[nxt], b, tol, new_rhs, w,
                                                      allowed)
             n_solved += 1
             ok = status == 0 and n_solved % refresh != 0
