@@ -260,6 +260,35 @@ def test_block_elimination_step_equals_the_dense_kkt_solve(edge):
         np.testing.assert_allclose(sol[nv:], dense[nv:], rtol=0, atol=bound * np.abs(dense[nv:]).max())
 
 
+def test_block_step_converges_where_its_blocks_are_ill_conditioned():
+    """A frictionless contact of tangential compliance 1e-16 m/N, its tangential forces pinned
+    by equality rows: the KKT system is well-conditioned, its 3x3 block is not (elimination
+    alone lost 8e-3 of the step and Newton stalled at its step limit). With the refinement
+    step: the dense solve's Newton steps (within 2) and solution (the dense route forced here
+    by a zero workpiece compliance, the flexible model's code path)."""
+    for tangential in (1e-16, 1e-12):
+        rng = np.random.default_rng(6)
+        n_c = 6
+        e = energy_params(rng, n_c, capped=False)
+        e.c0[0], e.c1x[0], e.c1y[0] = 0.0, tangential, tangential  # contact 0 is frictionless
+        x_feas = interior_point(rng, e)
+        x_feas[~e.cone, :2] = 0.0
+        a = rng.normal(0.0, 1.0, (6, 3 * n_c))
+        for i in np.flatnonzero(~e.cone):
+            rows = np.zeros((2, 3 * n_c))
+            rows[0, 3 * i] = rows[1, 3 * i + 1] = 1.0
+            a = np.vstack([a, rows])
+        b = a @ x_feas.ravel()
+        theta = float(2 * np.sum(e.cone) + np.sum(~e.cone))
+        e0 = energy_reference(x_feas, e)
+        sched = BarrierSchedule(theta / e0, theta / (1e-11 * e0), 1e-3, 50.0, 500)
+        x, steps, _t, _c, status = barrier_solve(x_feas, a, b, e, sched)
+        dense = e._replace(flex=np.zeros((3 * n_c, 3 * n_c)), flex_lin=np.zeros(3 * n_c))
+        x_d, steps_d, _t, _c, status_d = barrier_solve(x_feas, a, b, dense, sched)
+        assert status == status_d == 0 and abs(steps - steps_d) <= 2
+        np.testing.assert_allclose(x, x_d, rtol=0, atol=1e-9 * np.abs(x_d).max())
+
+
 # --------------------------------------------------------------------------- nonlinear
 
 
@@ -386,33 +415,73 @@ def test_instant_lp_matches_linprog_on_random_programmes():
     np.testing.assert_allclose(got, ref, rtol=1e-6)
 
 
-def test_pruned_instants_give_the_full_scans_minimum():
-    """The restraint LP solved only at the instants the gauge bound cannot rule out
-    (``instant_lp_min(prune=True)``, the default) against every instant solved and against
-    ``linprog``: groups whose weights differ slightly (a pass: the direction gauges carried from
-    group to group) and strongly (solved afresh), loads of several harmonics."""
-    rng = np.random.default_rng(37)
-    n_cone, n_cl, n_s, n_g, n_t = 24, 2, 8, 8, 64
+def _restraint_shaped_lp(rng, n_g=8, n_t=64, n_cone=24, n_cl=2, n_s=8):
+    """A random restraint-shaped LP (6 wrench rows, a convexity row a clamp): locator columns
+    pushing up, clamp columns down (a bounded load factor), weights feasible by construction
+    (half of them slightly apart, as along a pass, half strongly), loads of three harmonics."""
     a = np.zeros((6 + n_cl, n_cone + n_cl * n_s))
     a[:6] = rng.normal(0.0, 1.0, (6, a.shape[1]))
-    a[2, :n_cone] = np.abs(a[2, :n_cone]) + 0.3  # locators push up, clamps down: a bounded load factor
+    a[2, :n_cone] = np.abs(a[2, :n_cone]) + 0.3
     a[2, n_cone:] = -np.abs(a[2, n_cone:]) - 0.3
     for j in range(n_cl):
         a[6 + j, n_cone + j * n_s: n_cone + (j + 1) * n_s] = 1.0
     x0 = np.concatenate([rng.uniform(0, 1, n_cone)] + [rng.dirichlet(np.ones(n_s)) for _ in range(n_cl)])
     b = np.tile(a @ x0, (n_g, 1))
-    b[:4, :6] += 1e-3 * rng.normal(0.0, 1.0, (4, 6)) * np.abs(b[:4, :6]).max()  # a pass: slightly
-    b[4:, :6] = np.array([a[:6] @ np.concatenate([rng.uniform(0, 1, n_cone), x0[n_cone:]]) for _ in range(4)])
+    half = n_g // 2
+    b[:half, :6] += 1e-3 * rng.normal(0.0, 1.0, (half, 6)) * np.abs(b[:half, :6]).max()
+    b[half:, :6] = np.array([a[:6] @ np.concatenate([rng.uniform(0, 1, n_cone), x0[n_cone:]])
+                             for _ in range(n_g - half)])
     phase = 2 * np.pi * np.arange(n_t)[:, None] / n_t
     loads = np.zeros((n_g, n_t, 6 + n_cl))
     for k in (1, 2, 5):
         loads[..., :6] += (rng.normal(0, 1, (n_g, 1, 6)) * np.cos(k * phase)
                            + rng.normal(0, 1, (n_g, 1, 6)) * np.sin(k * phase)) / k
-    lp = InstantLP(a, b, loads, 1e-10)
-    pruned, full = instant_lp_min(lp, True), instant_lp_min(lp, False)
-    assert np.all(np.isfinite(full)) and np.all(full > 0)
+    return InstantLP(a, b, loads, 1e-10)
+
+
+@pytest.mark.parametrize("seed", [37, 38, 39])
+def test_pruned_instants_give_the_full_scans_minimum(seed):
+    """The restraint LP solved only at the instants the gauge bound cannot rule out
+    (``instant_lp_min(prune=True)``, the default) against every instant solved and against
+    ``linprog``: weights slightly apart (the direction gauges carried from group to group) and
+    strongly apart (solved afresh), a group without load (inf) and one whose weight cannot be
+    held (-inf); and it does skip instants."""
+    rng = np.random.default_rng(seed)
+    lp = _restraint_shaped_lp(rng)
+    loads, b = lp.loads.copy(), lp.b.copy()
+    loads[3] = 0.0  # no machining load: lambda unbounded
+    b[5, 2] = -1e3 * np.abs(b).max()  # a pull down beyond what the clamps (bounded) can balance
+    lp = lp._replace(loads=loads, b=b)
+    counts = np.zeros(1, np.int64)
+    pruned, full = instant_lp_min(lp, True, counts), instant_lp_min(lp, False)
+    ref = instant_lp_min_reference(lp)
+    assert full[3] == np.inf and full[5] == -np.inf and np.all(np.isfinite(np.delete(full, [3, 5])))
     np.testing.assert_allclose(pruned, full, rtol=1e-9)
-    np.testing.assert_allclose(pruned, instant_lp_min_reference(lp), rtol=1e-6)
+    np.testing.assert_allclose(pruned, ref, rtol=1e-6)
+    assert counts[0] < 0.8 * lp.loads.shape[0] * lp.loads.shape[1]  # the bound skipped instants
+    one = lp._replace(loads=lp.loads[:, :1])  # a single instant a group
+    np.testing.assert_allclose(instant_lp_min(one, True), instant_lp_min_reference(one), rtol=1e-6)
+
+
+def test_pruning_keeps_to_its_preconditions_and_a_rank_deficient_fixture():
+    """Convexity rows of ``b`` that differ between groups (the direction gauges cannot be
+    carried) and a load in the convexity rows (no bound: every instant solved) give the full
+    scan's minimum; so does an ``A`` that cannot produce one wrench component (an artificial
+    stays basic at zero after phase 1 and must not carry the load's component there: lambda is
+    0 at the instants loading it)."""
+    rng = np.random.default_rng(35)
+    lp = _restraint_shaped_lp(rng)
+    b = lp.b.copy()
+    b[1::2, 6:] *= rng.uniform(0.2, 0.9, (b[1::2].shape[0], b.shape[1] - 6))
+    for case in (lp._replace(b=b), lp._replace(loads=lp.loads + 0.01 * (np.arange(lp.loads.shape[2]) >= 6))):
+        np.testing.assert_allclose(instant_lp_min(case, True), instant_lp_min_reference(case), rtol=1e-6)
+    a, b, loads = lp.a.copy(), lp.b.copy(), lp.loads.copy()
+    a[1], b[:, 1] = 0.0, 0.0
+    loads[:, rng.uniform(size=loads.shape[1]) < 0.5, 1] = 0.0
+    degenerate = InstantLP(a, b, loads, 1e-10)
+    ref = instant_lp_min_reference(degenerate)
+    for prune in (True, False):
+        np.testing.assert_allclose(instant_lp_min(degenerate, prune), ref, rtol=1e-6, atol=1e-9)
 
 
 # --------------------------------------------------------------------------- chatter

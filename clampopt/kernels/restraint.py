@@ -104,10 +104,12 @@ def _pivot(t, row, col):
 
 
 @njit(cache=True)
-def _simplex(t, basis, allowed, tol, max_iter):
+def _simplex(t, basis, allowed, tol, max_iter, n_real=-1):
     """Minimise over a tableau ``t`` (last row: reduced costs, last column: rhs); columns
     with ``allowed`` False never enter. Dantzig's rule, Bland's after 50 pivots (no cycling).
-    Returns 0 optimal, 1 unbounded, 2 iteration limit."""
+    With ``n_real >= 0`` (phase 2) an artificial left basic at zero (columns from ``n_real``
+    on; a rank-deficient ``A``) must stay zero: a row of one with a nonzero entry in the
+    entering column blocks at ratio 0. Returns 0 optimal, 1 unbounded, 2 iteration limit."""
     n_r = t.shape[0] - 1
     n_col = t.shape[1] - 1
     for it in range(max_iter):
@@ -125,6 +127,9 @@ def _simplex(t, basis, allowed, tol, max_iter):
         leave = -1
         ratio = np.inf
         for i in range(n_r):
+            if 0 <= n_real <= basis[i] and abs(t[i, e]) > tol:
+                leave = i  # a zero-level artificial: degenerate pivot, it leaves at once
+                break
             if t[i, e] > tol:
                 r = t[i, -1] / t[i, e]
                 if r < ratio - 1e-14 or (abs(r - ratio) <= 1e-14 and leave >= 0 and basis[i] < basis[leave]):
@@ -195,7 +200,7 @@ def _phase2(t, basis, n_c, tol, allowed):
     n_r = t.shape[0] - 1
     lam_col = n_c - 1
     _cost_row(t, basis, lam_col)
-    status = _simplex(t, basis, allowed, tol, 2000)
+    status = _simplex(t, basis, allowed, tol, 2000, n_c)
     if status == 1:
         return np.inf, 1
     for i in range(n_r):
@@ -228,6 +233,8 @@ def _new_instant(t, basis, signs, a_lam, b, tol, new_rhs, w):
     for i in range(n_r):
         if basis[i] == lam_col:
             p = i
+        elif basis[i] >= n_c and (abs(w[i]) > tol or abs(t[i, rhs_col]) > tol):
+            return False  # a zero-level artificial would carry load or weight: start afresh
     if p < 0:
         t[:n_r, lam_col] = w
     else:
@@ -360,26 +367,30 @@ def _tighten(gb, solved, m_g, s, lam_s, gam_up, gam_down):
 
 
 @njit(cache=True)
-def instant_lp_min(lp, prune=True):
+def instant_lp_min(lp, prune=True, counts=None):
     """min over each group's instants of the restraint LP's optimum ``lambda`` (n_g,),
     warm-started from the previous solve's optimal tableau (:func:`_new_instant`, also
     across groups: only the right-hand side changes), a cold two-phase start when it does not
     fit and after every ``refresh`` solves (clears the rounding the pivots accumulate);
     ``inf`` unbounded, ``-inf`` when the weight alone cannot be held.
 
-    ``prune``: instants that cannot hold the minimum are not solved (an exact bound, the same
-    minimum). ``lambda(t) = max{lambda: b + lambda v in K}`` for ``v = -m_t`` and the convex
-    cone ``K = A x, x >= 0``, so ``1 / lambda`` is the gauge ``gamma`` of the convex set
-    ``K - b`` (which holds 0), sublinear (Rockafellar, Convex Analysis, Thm. 4.5): from a
-    solved instant ``s``, ``gamma(v_t) <= gamma(v_s) + sum_i |v_t - v_s|_i gamma(+-e_i)``,
-    with the gauges of the twelve wrench directions ``+-e_i``. These are solved for one
-    group's weight ``b_ref`` and carried to the next groups' (sublinearity again: ``gamma_b(u)
-    <= gamma_ref(u) / (1 - gamma_ref(b - b_ref))``), solved afresh once that factor passes 2. An
-    instant whose bound ``1 / gamma`` is at least the least ``lambda`` found is skipped;
-    the first instant solved is the largest load, the rest follow in time order (neighbours
-    warm-start each other).
-    Measured on the pocket's pass 1 (21 x 64 instants, a random candidate): 509 LP solves
-    instead of 1344 (docs/performance.md)."""
+    ``prune``: instants that cannot hold the minimum are not solved (an exact bound: the same
+    minimum to round-off). ``lambda(t) = max{lambda: b + lambda v in K}`` for ``v = -m_t``
+    and the convex cone ``K = {A x, x >= 0}`` (over the wrench and the polygon-weight rows),
+    so ``1 / lambda`` is the gauge ``gamma`` of the convex set ``K - b``, which is sublinear
+    (Rockafellar, Convex Analysis, Thm. 4.5): from a solved instant ``s``, ``gamma(v_t) <=
+    gamma(v_s) + sum_i |v_t - v_s|_i gamma(sign_i e_i)`` with the gauges of the twelve wrench
+    directions ``+-e_i``. These are solved for one group's weight ``b_ref`` and carried to the
+    next groups' (by convexity, ``gamma_b(u) <= gamma_ref(u) / (1 - gamma_ref(b - b_ref))``),
+    solved afresh once that factor passes 2. An instant whose bound ``1 / gamma`` is at least
+    the least ``lambda`` found is skipped; the first instant solved is the largest load, the
+    rest follow in time order (neighbours warm-start each other). Measured on the pocket's
+    pass 1 (21 x 64 instants, a random candidate): 509 programmes solved instead of 1344
+    (docs/performance.md). The bound needs the load to be zero in the convexity rows (as
+    :meth:`~clampopt.checks.restraint.LinearRestraint.programme` builds it; otherwise every
+    instant is solved); a group whose convexity rows of ``b`` differ from the reference's gets
+    its own direction gauges. ``counts`` (optional, int64 (1,)): the programmes solved are
+    added to ``counts[0]``."""
     refresh = 256
     a, b_all, m, tol = lp.a, lp.b, lp.loads, lp.tol
     n_r, n_x = a.shape
@@ -409,14 +420,26 @@ def instant_lp_min(lp, prune=True):
     b_ref = np.zeros(n_r)
     ref_up = np.zeros(6)
     ref_down = np.zeros(6)
+    if prune and n_r >= 6:  # the bound covers the six wrench rows only
+        for g in range(n_g):
+            for tt in range(n_t):
+                for i in range(6, n_r):
+                    if m[g, tt, i] != 0.0:
+                        prune = False
+    else:
+        prune = False
     for g in range(n_g):
         b = b_all[g].copy()
         m_g = m[g]
+        if n_t == 0:
+            continue
         if not prune:
             for tt in range(n_t):
                 t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[tt], b, tol, tt == 0, w,
                                                          allowed)
                 n_solved += 1
+                if counts is not None:
+                    counts[0] += 1
                 ok = status == 0 and n_solved % refresh != 0
                 if lam < out[g]:
                     out[g] = lam
@@ -434,15 +457,23 @@ def instant_lp_min(lp, prune=True):
                                                  dir_ok)
         t, basis, signs, status, best = _solve_at(t, basis, signs, ok, a_full, m_g[first], b, tol, True, w, allowed)
         n_solved += 1
+        if counts is not None:
+            counts[0] += 1
         ok = status == 0 and n_solved % refresh != 0
-        if best == -np.inf or n_t == 1:
+        if not best > 0.0 or n_t == 1:  # -inf (the weight alone), 0 (lambda >= 0 always) or one instant
             out[g] = best
             continue
         shift = 0.0  # gamma_ref(b - b_ref) bounded by the reference's direction gauges
         if have_ref:
             for i in range(6):
                 d = b[i] - b_ref[i]
-                shift += d * ref_up[i] if d > 0.0 else -d * ref_down[i]
+                if d > 0.0:
+                    shift += d * ref_up[i]
+                elif d < 0.0:
+                    shift -= d * ref_down[i]
+            for i in range(6, n_r):
+                if b[i] != b_ref[i]:
+                    shift = np.inf  # no gauge along the convexity rows: solve the directions afresh
         if not (have_ref and shift < 0.5):  # the direction gauges at this group's weight
             for i in range(6):  # (lambda column -u), each warm from its own tableau
                 for side in range(2):
@@ -452,6 +483,8 @@ def instant_lp_min(lp, prune=True):
                     td, bd, sd, status, lam = _solve_at(dir_t[d], dir_basis[d], dir_signs[d], dir_ok[d], a_full,
                                                         col, b, tol, True, w, allowed)
                     dir_solves[d] += 1
+                    if counts is not None:
+                        counts[0] += 1
                     dir_ok[d] = (status == 0 or status == 1) and dir_solves[d] % refresh != 0
                     if dir_ok[d] and td.shape[0] == n_r + 1:
                         dir_t[d] = td
@@ -483,6 +516,8 @@ def instant_lp_min(lp, prune=True):
             t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[nxt], b, tol, new_rhs, w,
                                                      allowed)
             n_solved += 1
+            if counts is not None:
+                counts[0] += 1
             ok = status == 0 and n_solved % refresh != 0
             solved[nxt] = True
             if lam < best:

@@ -231,12 +231,16 @@ def _block_solve(blk, bpiv, w, schur, piv, a, u, v, out):
 def newton_direction_blocks(kkt, a, grad, r, sol, ws):
     """The Newton step of the KKT system ``[[H, A^T], [A, 0]] (dx, nu) = (-g, -r)`` for a
     block-diagonal ``H`` (3x3 blocks: the rigid workpiece) by block elimination (Boyd &
-    Vandenberghe, Section 10.4.2): the blocks' Cholesky factors, the Schur complement ``S =
-    A H^-1 A^T`` (m x m), and one step of iterative refinement on the whole KKT system (the
-    barrier makes ``H`` ill-conditioned near the cone boundary; refined, the step agrees with
-    the dense solve to its own round-off, tests/test_kernels.py). Into ``sol`` (dx, nu);
-    ``ws``: the work arrays of :func:`block_workspace`. False when the factorisation fails
-    (the caller falls back to the dense solve)."""
+    Vandenberghe, Section 10.4.2): each block LU-factored with partial pivoting, the Schur
+    complement ``S = A H^-1 A^T`` (m x m) LU-factored, then ``nu`` and ``dx``. Into ``sol``
+    (dx, nu); ``ws``: the work arrays of :func:`block_workspace`.
+
+    Elimination is only as accurate as the blocks are well-conditioned, which the KKT matrix
+    can be when a block is not (a frictionless contact whose tangential force the equality
+    rows pin, of tangential compliance 1e-16 m/N: 8e-3 of the step lost, Newton stalled), so
+    one step of iterative refinement on the whole system follows (1e-4 there, and Newton
+    converges in the dense solve's steps; on the examples it changes nothing measurable).
+    False when a factorisation fails (the caller solves the KKT system densely)."""
     blk, bpiv, w, schur, piv, u, v, col, corr = ws
     if not _block_factor(kkt, a, blk, bpiv, w, schur, piv, col):
         return False
@@ -247,6 +251,22 @@ def newton_direction_blocks(kkt, a, grad, r, sol, ws):
     for k in range(m):
         v[k] = -r[k]
     _block_solve(blk, bpiv, w, schur, piv, a, u, v, sol)
+    for q in range(nv):  # one step of iterative refinement: the residual -g - H dx - A^T nu,
+        i3 = 3 * (q // 3)
+        s = -grad[q]
+        for c in range(i3, i3 + 3):
+            s -= kkt[q, c] * sol[c]
+        for k in range(m):
+            s -= a[k, q] * sol[nv + k]
+        u[q] = s
+    for k in range(m):  # -r - A dx,
+        s = -r[k]
+        for q in range(nv):
+            s -= a[k, q] * sol[q]
+        v[k] = s
+    _block_solve(blk, bpiv, w, schur, piv, a, u, v, corr)  # its correction
+    for q in range(nv + m):
+        sol[q] += corr[q]
     return True
 
 
