@@ -195,22 +195,29 @@ def test_centring_value_and_derivatives_match_reference(flexible):
         assert centring_value(y, 1.0, e) == np.inf == centring_value_reference(y, 1.0, e)
 
 
+def small_static_problem(rng, e: EnergyParams, n_rows: int):
+    """A feasible start, ``n_rows`` random equilibrium rows plus the frictionless contacts'
+    ``Q = 0`` rows (as in solve_static), their right-hand side, the barrier schedule and the
+    start's energy."""
+    n_c = e.kappa.shape[0]
+    x_feas = interior_point(rng, e)
+    x_feas[~e.cone, :2] = 0.0
+    a = rng.normal(0.0, 1.0, (n_rows, 3 * n_c))
+    for i in np.flatnonzero(~e.cone):
+        rows = np.zeros((2, 3 * n_c))
+        rows[0, 3 * i] = rows[1, 3 * i + 1] = 1.0
+        a = np.vstack([a, rows])
+    theta = float(2 * np.sum(e.cone) + np.sum(~e.cone))
+    e0 = energy_reference(x_feas, e)
+    return x_feas, a, a @ x_feas.ravel(), BarrierSchedule(theta / e0, theta / (1e-11 * e0), 1e-3, 50.0, 500), e0
+
+
 @pytest.mark.parametrize("flexible", [False, True])
 def test_barrier_solve_matches_scipy_on_a_small_problem(flexible):
     rng = np.random.default_rng(6)
     n_c = 3
     e = energy_params(rng, n_c, capped=False, flexible=flexible)
-    x_feas = interior_point(rng, e)
-    x_feas[~e.cone, :2] = 0.0
-    a = rng.normal(0.0, 1.0, (4, 3 * n_c))
-    for i in np.flatnonzero(~e.cone):  # Q = 0 without friction is an equality row, as in solve_static
-        rows = np.zeros((2, 3 * n_c))
-        rows[0, 3 * i] = rows[1, 3 * i + 1] = 1.0
-        a = np.vstack([a, rows])
-    b = a @ x_feas.ravel()
-    theta = float(2 * np.sum(e.cone) + np.sum(~e.cone))
-    e0 = energy_reference(x_feas, e)
-    sched = BarrierSchedule(theta / e0, theta / (1e-11 * e0), 1e-3, 50.0, 500)
+    x_feas, a, b, sched, e0 = small_static_problem(rng, e, 4)
     x, steps, t, _central, status = barrier_solve(x_feas, a, b, e, sched)
     assert np.array_equal(call_barrier_solve(x_feas, a, b, e, sched)[0], x)  # the python entry point
     assert status == 0 and steps > 0
@@ -271,17 +278,7 @@ def test_block_step_converges_where_its_blocks_are_ill_conditioned():
         n_c = 6
         e = energy_params(rng, n_c, capped=False)
         e.c0[0], e.c1x[0], e.c1y[0] = 0.0, tangential, tangential  # contact 0 is frictionless
-        x_feas = interior_point(rng, e)
-        x_feas[~e.cone, :2] = 0.0
-        a = rng.normal(0.0, 1.0, (6, 3 * n_c))
-        for i in np.flatnonzero(~e.cone):
-            rows = np.zeros((2, 3 * n_c))
-            rows[0, 3 * i] = rows[1, 3 * i + 1] = 1.0
-            a = np.vstack([a, rows])
-        b = a @ x_feas.ravel()
-        theta = float(2 * np.sum(e.cone) + np.sum(~e.cone))
-        e0 = energy_reference(x_feas, e)
-        sched = BarrierSchedule(theta / e0, theta / (1e-11 * e0), 1e-3, 50.0, 500)
+        x_feas, a, b, sched, _e0 = small_static_problem(rng, e, 6)
         x, steps, _t, _c, status = barrier_solve(x_feas, a, b, e, sched)
         dense = e._replace(flex=np.zeros((3 * n_c, 3 * n_c)), flex_lin=np.zeros(3 * n_c))
         x_d, steps_d, _t, _c, status_d = barrier_solve(x_feas, a, b, dense, sched)
