@@ -438,8 +438,6 @@ def instant_lp_min(lp, prune=True, counts=None):
                 t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[tt], b, tol, tt == 0, w,
                                                          allowed)
                 n_solved += 1
-                if counts is not None:
-                    counts[0] += 1
                 ok = status == 0 and n_solved % refresh != 0
                 if lam < out[g]:
                     out[g] = lam
@@ -457,8 +455,6 @@ def instant_lp_min(lp, prune=True, counts=None):
                                                  dir_ok)
         t, basis, signs, status, best = _solve_at(t, basis, signs, ok, a_full, m_g[first], b, tol, True, w, allowed)
         n_solved += 1
-        if counts is not None:
-            counts[0] += 1
         ok = status == 0 and n_solved % refresh != 0
         if not best > 0.0 or n_t == 1:  # -inf (the weight alone), 0 (lambda >= 0 always) or one instant
             out[g] = best
@@ -483,8 +479,6 @@ def instant_lp_min(lp, prune=True, counts=None):
                     td, bd, sd, status, lam = _solve_at(dir_t[d], dir_basis[d], dir_signs[d], dir_ok[d], a_full,
                                                         col, b, tol, True, w, allowed)
                     dir_solves[d] += 1
-                    if counts is not None:
-                        counts[0] += 1
                     dir_ok[d] = (status == 0 or status == 1) and dir_solves[d] % refresh != 0
                     if dir_ok[d] and td.shape[0] == n_r + 1:
                         dir_t[d] = td
@@ -516,14 +510,14 @@ def instant_lp_min(lp, prune=True, counts=None):
             t, basis, signs, status, lam = _solve_at(t, basis, signs, ok, a_full, m_g[nxt], b, tol, new_rhs, w,
                                                      allowed)
             n_solved += 1
-            if counts is not None:
-                counts[0] += 1
             ok = status == 0 and n_solved % refresh != 0
             solved[nxt] = True
             if lam < best:
                 best = lam
             _tighten(gb, solved, m_g, nxt, lam, gam_up, gam_down)
         out[g] = best
+    if counts is not None:
+        counts[0] += n_solved + dir_solves.sum()
     return out
 
 
