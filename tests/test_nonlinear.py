@@ -174,17 +174,19 @@ def test_small_vibration_without_slip_matches_the_linear_steady_state(pocket, fi
 def test_small_vibration_with_friction_matches_the_linear_oscillation(pocket, first, linear_first):
     """With mu = 0.35 the contacts that the static solution leaves on their friction cone
     slip during the entry ramp (shakedown) and then stick: the oscillation about the
-    settled mean follows the linear response."""
+    settled mean follows the linear response (within 1 %, measured 0.34 %), driven as the
+    linear model is, by the kinematic force (the regenerative cut adds the tool's modes:
+    1.6-2.8 %, not converging with the step)."""
     dyn, ss = linear_first
     scale = 0.01
-    r = simulate_nonlinear(pocket, first, 0, PAPER, load_scale=scale)
+    r = simulate_nonlinear(pocket, first, 0, PAPER, load_scale=scale, regenerative=False)
     assert r.slip_per_rev_m.max() < 1e-9  # after the transient (vs ~1e-4 m/rev at full load)
     assert r.separation_events_total.sum() == 0 and r.stable
     n_t = len(first.time_s)
     lin = ss.contact_force_n[0, :, :, 2]
     nl = r.normal_force_n[-n_t:] / scale
     dev = lambda x: x - x.mean(axis=0)  # noqa: E731
-    assert np.abs(dev(nl) - dev(lin)).max() < 0.02 * np.abs(dev(lin)).max()
+    assert np.abs(dev(nl) - dev(lin)).max() < 0.01 * np.abs(dev(lin)).max()
 
 
 # --------------------------------------------------------------------------- the example

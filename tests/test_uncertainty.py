@@ -100,6 +100,20 @@ def test_margins_of_a_linear_fixture_follow_its_homogeneity(tmp_path):
     assert m.sensitivity["spindle_frequency"] == pytest.approx(0.0, abs=0.06)  # chatter does not decide
 
 
+def test_the_certificate_is_not_integrated_again_for_the_margins(pocket, certified_first_pass):
+    """The certified answer's certificate is the margins' full check on the nominal inputs:
+    told so, the margins skip that check and the confirmations of the two factors where
+    they are exactly 1 (a minimal answer), with the same figures to the last digit."""
+    _, res = certified_first_pass
+    f, active = res.clamp_forces_n, res.active_positions
+    cold = answer_margins(pocket, 1, f, "nonlinear", certified=True, active_positions=active)
+    told = answer_margins(pocket, 1, f, "nonlinear", certified=True, active_positions=active, certificate_holds=True)
+    assert (cold.cutting_force_factor, cold.clamp_drop_factor) == (1.0, 1.0)
+    assert (told.cutting_force_factor, told.clamp_drop_factor, told.sensitivity) == (
+        cold.cutting_force_factor, cold.clamp_drop_factor, cold.sensitivity)
+    assert told.checks == cold.checks - 3
+
+
 @pytest.mark.slow
 def test_optimize_with_an_uncertainty_file_records_the_set(tmp_path, capsys):
     """``--uncertainty``: the answer over the set, its margins in the terminal, the HDF5 file

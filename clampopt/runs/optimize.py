@@ -242,9 +242,11 @@ def with_margins(run: OptimizeRun, sensitivity: bool = True) -> OptimizeRun:
 
     crit = CRITERIA.get(run.options.criterion)
     active = None if run.certified is None else run.certified.active_positions
+    # the certified answer's certificate is the margins' full check on the nominal inputs
+    certificate = run.certified is not None and run.robust is None and bool(run.result.stable)
     return replace(run, answer_margins=answer_margins(run.case, run.pass_index, run.result.clamp_forces_n,
                                                       run.options.criterion, bool(getattr(crit, "certified", False)),
-                                                      sensitivity, active))
+                                                      sensitivity, active, certificate))
 
 
 def with_chatter_limit(run: OptimizeRun) -> OptimizeRun:

@@ -157,17 +157,22 @@ def sensitivity_scenario(case: Case, name: str) -> Scenario | None:
 
 
 def answer_margins(case: Case, k: int, clamp_forces_n, criterion: str, certified: bool,
-                   sensitivity: bool = True, active_positions=None) -> AnswerMargins:
+                   sensitivity: bool = True, active_positions=None, certificate_holds: bool = False) -> AnswerMargins:
     """The margins of ``clamp_forces_n`` for pass ``k`` (module docstring). Under the certified
     criterion ``active_positions`` (those that failed during the answer's search, where its
     limit is) make the sensitivities cheap: their brackets are searched on those positions
     only (a derivative estimate, not a certificate), and under a fast one with its chatter
     check where chatter has failed during the brackets (not confirmed at every position); the
-    two factors are bracketed with the check at every position."""
+    two factors are bracketed with the check at every position. ``certificate_holds``: the
+    answer's certificate (the full check on the nominal inputs) holds at ``clamp_forces_n``,
+    so the checks there (the first one, and the confirmations of factors of exactly 1) are
+    not integrated again."""
     t0 = time.perf_counter()
     holds = DecidingCheck(case, k, criterion, certified, active_positions, steady_exit=True)
     f = np.asarray(clamp_forces_n, float)
     nominal = Scenario()
+    if certificate_holds:
+        holds.known_to_hold(nominal, f)
     if not holds(nominal, f, full=True):
         return AnswerMargins(criterion, float("nan"), False, float("nan"), {}, holds.calls,
                              time.perf_counter() - t0)

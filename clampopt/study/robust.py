@@ -186,7 +186,18 @@ class DecidingCheck:
         self.steady_exit = steady_exit
         self.active = None if active is None or len(active) == 0 else [int(p) for p in active]
         self._checks: dict[Scenario, object] = {}
+        self._known: set[tuple] = set()  # (scenario, forces) whose full check is known to hold
         self.calls = 0
+
+    @staticmethod
+    def _key(sc: Scenario, clamp_forces_n) -> tuple:
+        return sc, tuple(np.round(np.asarray(clamp_forces_n, float), 6))
+
+    def known_to_hold(self, sc: Scenario, clamp_forces_n) -> None:
+        """Record that the full check holds at ``(sc, F)`` (the answer's own certificate): a
+        check there, full or not, is answered without integrating (the certificate runs every
+        revolution; a check that stops at the steady state holds wherever it does)."""
+        self._known.add(self._key(sc, clamp_forces_n))
 
     def _check(self, sc: Scenario):
         if sc not in self._checks:
@@ -207,6 +218,8 @@ class DecidingCheck:
     def __call__(self, sc: Scenario, clamp_forces_n, full: bool = False) -> bool:
         """The check (a fast criterion: chatter at the positions that have failed it so far;
         ``full``: at every position that cuts, as the answer's own evaluation)."""
+        if self._key(sc, clamp_forces_n) in self._known:
+            return True
         self.calls += 1
         chk = self._check(sc)
         f = np.asarray(clamp_forces_n, float)
