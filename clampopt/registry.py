@@ -105,3 +105,5 @@ CHATTER_METHODS: Registry = Registry("chatter method", ("clampopt.checks.chatter
 #: The one seam between the model, which reads :class:`clampopt.toolpath.source.PassSamples`, and the sources
 #: above it (the stripe generator, G-code): the model looks a source up here and imports none of them.
 PASS_SOURCES: Registry = Registry("tool-path source", ("clampopt.toolpath.stripes", "clampopt.toolpath.passes"))
+#: measured FRF files, by format: a reader class with ``suffixes`` and ``read(path, units)`` (:mod:`clampopt.frf`)
+FRF_FORMATS: Registry = Registry("FRF file format", ("clampopt.frf.formats",))

@@ -230,8 +230,7 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
         gravity_m_per_s2=STANDARD_GRAVITY_M_PER_S2 if cfg.gravity else 0.0,
         damping=build_damping(cfg.fixture_damping),
         spindle=tuple(SpindleAxis(axis, a.natural_frequency_hz, a.stiffness_n_per_m, a.damping_ratio)
-                      for axis, a in (("x", cfg.spindle.x), ("y", cfg.spindle.y), ("z", cfg.spindle.z))
-                      if a is not None),
+                      for axis in ("x", "y", "z") for a in cfg.spindle.modes(axis)),
         analysis=build_analysis(cfg.analysis),
         optimizer=cfg.optimizer,
         uncertainty=build_uncertainty(cfg),

@@ -260,9 +260,23 @@ class AxisDynamicsSpec(Strict):
 
 
 class SpindleSpec(Strict):
-    x: AxisDynamicsSpec = Field(description="spindle-tool mode along x")
-    y: AxisDynamicsSpec = Field(description="spindle-tool mode along y")
-    z: Optional[AxisDynamicsSpec] = Field(default=None, description="along z; omitted: rigid")
+    x: Union[AxisDynamicsSpec, list[AxisDynamicsSpec]] = Field(
+        description="spindle-tool mode along x, or a list of modes (e.g. from `clampopt fit-frf`)")
+    y: Union[AxisDynamicsSpec, list[AxisDynamicsSpec]] = Field(description="spindle-tool mode(s) along y")
+    z: Optional[Union[AxisDynamicsSpec, list[AxisDynamicsSpec]]] = Field(default=None,
+                                                                         description="along z; omitted: rigid")
+
+    @field_validator("x", "y", "z")
+    @classmethod
+    def _some_mode(cls, v):
+        if isinstance(v, list) and not v:
+            raise ValueError("at least one mode (omit z for a rigid axis)")
+        return v
+
+    def modes(self, axis: str) -> list[AxisDynamicsSpec]:
+        """The modes of ``axis`` (none for an omitted z)."""
+        v = getattr(self, axis)
+        return [] if v is None else (list(v) if isinstance(v, list) else [v])
 
 
 class DampingRatioAt(Strict):
