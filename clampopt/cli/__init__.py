@@ -1,7 +1,7 @@
 """Command-line interface: a thin layer over :mod:`clampopt.runs` (``main(argv)`` for tests).
 
 Each command is one module (``info``, ``static``, ``modal``, ``simulate``, ``stability``,
-``optimize``, ``schedule``, ``report``, ``toolpath``, ``schema``, ``fit-frf``) that parses its options, calls its one library function, prints the summary,
+``optimize``, ``schedule``, ``report``, ``toolpath``, ``schema``, ``fit-frf``, ``fit-coefficients``) that parses its options, calls its one library function, prints the summary,
 writes the result file and the plots, and sets the exit status; what they share is in
 ``_common``.
 
@@ -19,6 +19,7 @@ import typer
 
 from clampopt.cli._common import (EXIT_BAD_INPUT, EXIT_CANNOT_WRITE, EXIT_INFEASIBLE,  # noqa: F401 (re-exported)
                                   EXIT_MISSING_PASSES, EXIT_UNSTABLE, flush_notes)
+from clampopt.cli.fit_coefficients import fit_coefficients
 from clampopt.cli.fit_frf import fit_frf
 from clampopt.cli.info import info
 from clampopt.cli.modal import modal
@@ -52,6 +53,7 @@ def _group(version: bool = typer.Option(False, "--version", callback=_version, i
 for _command in (info, static, modal, simulate, stability, optimize, schedule, report, toolpath, schema):
     app.command()(_command)
 app.command("fit-frf")(fit_frf)
+app.command("fit-coefficients")(fit_coefficients)
 
 
 def main(argv: list[str] | None = None) -> int:

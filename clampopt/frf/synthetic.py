@@ -5,7 +5,9 @@ weaker impact ``tau`` later, whose spectrum ``1 + a exp(-j w tau)`` nearly vanis
 ``X F* / |F|^2`` averaged over a few hits. Seeded: the same files every time.
 
 ``python -m clampopt.frf.synthetic DIR`` writes the examples ``DIR/tool-x.uff`` (UFF 58,
-accelerance in g/N, ASCII) and ``DIR/tool-y.frf`` (CutPro-style text, receptance in m/N)."""
+accelerance in g/N, ASCII), ``DIR/tool-y.frf`` (CutPro-style text, receptance in m/N) and
+``DIR/slot-forces.csv`` (mean forces of slot cuts at five feeds per tooth, twice each, from
+the pocket's cutting coefficients with 5 N of dynamometer noise)."""
 
 from __future__ import annotations
 
@@ -86,6 +88,42 @@ def write_text(path, frequency_hz, receptance_m_per_n, direction: str) -> None:
     Path(path).write_text("\n".join(lines) + "\n")
 
 
+#: the examples' cutting coefficients (SI: Pa, N/m; the pocket's Al 7075 survey values) and slot test
+EXAMPLE_COEFFICIENTS = dict(k_tc=767e6, k_rc=168.8e6, k_ac=222e6, k_te=27.7e3, k_re=26.6e3, k_ae=0.7e3)
+EXAMPLE_SLOT = dict(flutes=4, diameter_mm=25.0, axial_depth_mm=3.0)
+
+
+def dynamometer_forces(coefficients: dict, flutes: int, diameter_mm: float, axial_depth_mm: float,
+                       feeds_mm, radial_depth_mm: float | None = None, down: bool = True, noise_n: float = 5.0,
+                       repeats: int = 2, seed: int = SEED, angles: int = 720) -> np.ndarray:
+    """(n, 4) rows ``feed_per_tooth_mm, fx_n, fy_n, fz_n``: the time average over a tooth
+    period of the instantaneous force on the tool (``tool_force_reference`` at ``angles``
+    angles: a force jump at the arc ends costs O(1/angles) of the mean), each
+    feed cut ``repeats`` times with a dynamometer noise of ``noise_n`` (N, normal) on each mean."""
+    from clampopt.kernels.cutting import ToolParams, tool_force_reference
+    from clampopt.model.cutting import engagement_angles
+
+    rng = np.random.default_rng(seed)
+    d = diameter_mm * 1e-3
+    arcs = np.array([engagement_angles((radial_depth_mm or diameter_mm) * 1e-3, d, down)])
+    phi = np.linspace(0.0, 2 * np.pi / flutes, int(angles), endpoint=False)
+    rows = []
+    for c in feeds_mm:
+        tool = ToolParams(c * 1e-3, flutes, np.array([axial_depth_mm * 1e-3]), np.zeros(1), arcs, np.zeros(flutes),
+                          coefficients["k_tc"], coefficients["k_rc"], coefficients["k_ac"], coefficients["k_te"],
+                          coefficients["k_re"], coefficients["k_ae"], True)
+        mean = tool_force_reference(tool, phi).mean(axis=0)
+        for _ in range(repeats):
+            rows.append([c, *(mean + rng.normal(0.0, noise_n, 3))])
+    return np.array(rows)
+
+
+def write_forces(path, rows) -> None:
+    """The CSV ``clampopt fit-coefficients`` reads."""
+    lines = ["feed_per_tooth_mm,fx_n,fy_n,fz_n"] + [",".join(f"{v:.6g}" for v in r) for r in rows]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
 def write_examples(folder) -> list[Path]:
     """The examples (module docstring): x as accelerance in g/N (UFF), y as receptance (text)."""
     out = Path(folder)
@@ -95,7 +133,9 @@ def write_examples(folder) -> list[Path]:
     write_uff(out / "tool-x.uff", f[1:], ax_g[1:], "g", 1, "tool tip x/x")  # no 0 Hz line in an accelerance
     f, hy = tap_test(EXAMPLE_MODES["y"], seed=SEED + 1)
     write_text(out / "tool-y.frf", f[1:], hy[1:], "y")
-    return [out / "tool-x.uff", out / "tool-y.frf"]
+    rows = dynamometer_forces(EXAMPLE_COEFFICIENTS, feeds_mm=(0.05, 0.1, 0.15, 0.2, 0.25), **EXAMPLE_SLOT)
+    write_forces(out / "slot-forces.csv", rows)
+    return [out / "tool-x.uff", out / "tool-y.frf", out / "slot-forces.csv"]
 
 
 if __name__ == "__main__":
