@@ -25,6 +25,11 @@ def fit_frf(files: list[Path] = typer.Argument(..., metavar="FILE...", help="FRF
             units: Optional[str] = typer.Option(None, "--units", help="the FRF's unit where the file does not say "
                                                 "it, e.g. m/N, mm/N, m/s/N, m/s^2/N, g/N"),
             dataset: int = typer.Option(1, "--dataset", min=1, help="which FRF of a file with several (1: the first)"),
+            config: Optional[Path] = typer.Option(None, "--config", help="a configuration: the chatter "
+                                                   "cross-check at its cut (zero-order limit on the measured FRFs "
+                                                   "against the fitted modes, and the discretisation)"),
+            speeds: Optional[str] = typer.Option(None, "--speeds", help="RPM list for the cross-check (default: "
+                                                 "the configuration's speed times 1, 2, 3.2, 4.6, 6)"),
             output: Path = typer.Option(Path("fitted-modes.yaml"), "-o", "--output",
                                         help="the configuration snippet; beside it .h5 and .png"),
             plots: bool = typer.Option(True, "--plots/--no-plots", help="the figure of the fit")) -> None:
@@ -77,6 +82,7 @@ def fit_frf(files: list[Path] = typer.Argument(..., metavar="FILE...", help="FRF
             typer.echo(f"warning: {axis}: the fit misses {100 * fit.error:.0f} % RMS of the FRF over "
                        f"{fit.band_hz[0]:g}-{fit.band_hz[1]:g} Hz: a mode left out (--modes) or a band to narrow "
                        "(--band); see the figure", err=True)
+    rows = _cross_check(config, speeds, fits) if config is not None else []
     text = snippet(fits)
     h5 = output.with_suffix(".h5")
     with writing(output):
@@ -84,7 +90,35 @@ def fit_frf(files: list[Path] = typer.Argument(..., metavar="FILE...", help="FRF
 
         with atomic_path(output) as tmp:
             tmp.write_text(text)
-        write_h5(h5, fits, " ".join(["clampopt", *sys.argv[1:]]))
+        write_h5(h5, fits, " ".join(["clampopt", *sys.argv[1:]]), rows)
         if plots:
             plot(output.with_suffix(".png"), fits)
     typer.echo(f"wrote {output}, {h5}" + (f", {output.with_suffix('.png')}" if plots else ""))
+
+
+def _cross_check(config: Path, speeds: str | None, fits):
+    """The chatter cross-check's rows (printed; a warning where the fit's limit is off)."""
+    from clampopt.cli._common import load
+    from clampopt.frf.crosscheck import FIT_TOLERANCE, chatter_cross_check
+
+    case = load(config, quiet=True)
+    try:
+        rpm = [float(v) for v in speeds.split(",")] if speeds else \
+            [case.cutting.spindle_speed_rpm * r for r in (1, 2, 3.2, 4.6, 6)]
+    except ValueError:
+        fail(f"--speeds {speeds!r}: spindle speeds in rpm, comma-separated, e.g. 2500,5000")
+    if any(not r > 0 for r in rpm):
+        fail(f"--speeds {speeds!r}: positive speeds")
+    rows = chatter_cross_check(case, fits, rpm)
+    typer.echo(f"chatter cross-check at {config}'s cut (pass 1, middle position, its clamp forces): critical depth, mm")
+    typer.echo("     rpm   zero-order: measured FRF   fitted modes  (fit)   discretisation, fitted  (method)   at Hz")
+    for r in rows:
+        typer.echo(f"  {r.spindle_speed_rpm:6.0f}   {1e3 * r.zoa_measured_m:22.3f}   {1e3 * r.zoa_fitted_m:12.3f}"
+                   f"  {100 * r.fit_difference:+5.1f} %   {1e3 * r.discretisation_fitted_m:22.3f}"
+                   f"  {100 * r.method_difference:+6.1f} %   {r.chatter_frequency_hz:5.0f}")
+        if abs(r.fit_difference) > FIT_TOLERANCE:
+            typer.echo(f"warning: at {r.spindle_speed_rpm:.0f} rpm the fitted modes' chatter limit differs from the "
+                       f"measured FRF's by {100 * r.fit_difference:+.1f} % (more than {100 * FIT_TOLERANCE:g} %): the "
+                       f"fit is poor at {0.9 * r.chatter_frequency_hz:.0f}-{1.1 * r.chatter_frequency_hz:.0f} Hz "
+                       f"(error {100 * r.fit_error_near:.1f} % RMS there)", err=True)
+    return rows

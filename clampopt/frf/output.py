@@ -25,8 +25,9 @@ def snippet(fits: dict[str, ModalFit]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_h5(path, fits: dict[str, ModalFit], command_line: str) -> None:
-    """One group a direction: the measured and fitted receptance, the modes, the chart."""
+def write_h5(path, fits: dict[str, ModalFit], command_line: str, cross_check=()) -> None:
+    """One group a direction: the measured and fitted receptance, the modes, the chart; the
+    chatter cross-check's rows (``/chatter_cross_check``) when there are any."""
     import h5py
 
     from clampopt import __version__
@@ -58,6 +59,15 @@ def write_h5(path, fits: dict[str, ModalFit], command_line: str) -> None:
             put(c, "frequency_hz", fit.pole_frequency_hz, "Hz")
             put(c, "damping_ratio", fit.pole_damping_ratio, "1")
             put(c, "stable", fit.pole_stable, "", "stable against the order below")
+        if cross_check:
+            g = f.create_group("chatter_cross_check")
+            put(g, "spindle_speed_rpm", np.array([r.spindle_speed_rpm for r in cross_check]), "rpm")
+            put(g, "zero_order_measured_m", np.array([r.zoa_measured_m for r in cross_check]), "m",
+                "zero-order critical depth on the measured FRFs")
+            put(g, "zero_order_fitted_m", np.array([r.zoa_fitted_m for r in cross_check]), "m", "on the fitted modes")
+            put(g, "discretisation_fitted_m", np.array([r.discretisation_fitted_m for r in cross_check]), "m",
+                "full discretisation on the fitted modes")
+            put(g, "chatter_frequency_hz", np.array([r.chatter_frequency_hz for r in cross_check]), "Hz")
 
 
 def plot(path, fits: dict[str, ModalFit]) -> Path:
