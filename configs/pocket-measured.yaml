@@ -79,13 +79,9 @@ tool_path:                           # (*) 30 levels x 16 passes along +x; 22.2 
   pass_direction: +x
   stripe_direction: -y               # stripes from +y to -y: uncut material on the -y side, down milling
 
-spindle:                             # fitted to configs/measured/ by clampopt fit-frf --band 200-5000 (docs/measured.md)
-  x:   # configs/measured/tool-x.uff: dataset 1 (58, tool tip x/x); band 200-5000 Hz, fit error 2.5 % RMS
-    - {natural_frequency_hz: 1180.06, stiffness_n_per_m: 4.808e+07, damping_ratio: 0.0451}   # error 2.2 % near the mode
-    - {natural_frequency_hz: 2950.14, stiffness_n_per_m: 2.102e+08, damping_ratio: 0.0300}   # error 1.8 % near the mode
-  y:   # configs/measured/tool-y.frf; band 200-5000 Hz, fit error 2.4 % RMS
-    - {natural_frequency_hz: 1229.91, stiffness_n_per_m: 5.295e+07, damping_ratio: 0.0500}   # error 2.0 % near the mode
-    - {natural_frequency_hz: 3099.93, stiffness_n_per_m: 2.407e+08, damping_ratio: 0.0279}   # error 1.5 % near the mode
+spindle:                             # measured tap tests, fitted when loaded (docs/measured.md): what
+  x: {frf_file: measured/tool-x.uff, band_hz: [200, 5000]}    # `clampopt fit-frf ... --band 200-5000` prints
+  y: {frf_file: measured/tool-y.frf, band_hz: [200, 5000]}
 
 fixture_damping:                     # (*) zeta = 0.05 at 206 Hz and 414 Hz
   rayleigh_alpha_per_s: 86.4

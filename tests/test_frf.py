@@ -107,19 +107,22 @@ def test_the_chatter_limit_from_fitted_modes_is_the_true_one(pocket):
         assert depths[1] == pytest.approx(depths[0], rel=0.02), rpm
 
 
-def test_fit_frf_writes_the_snippet_the_example_configuration_carries(tmp_path, capsys):
-    """``clampopt fit-frf`` on the example files: the snippet is a valid ``spindle`` section,
-    equal to configs/pocket-measured.yaml's (kept current by this test); the HDF5 record
-    carries units; the figure is written."""
+def test_fit_frf_writes_the_snippet_and_a_configuration_can_name_the_files(tmp_path, capsys):
+    """``clampopt fit-frf`` on the example files: the snippet is a valid ``spindle`` section
+    whose modes are those configs/pocket-measured.yaml gets by naming the files
+    (``frf_file``), to the snippet's digits; the HDF5 record carries units; the figure is
+    written."""
     out = tmp_path / "fit.yaml"
     assert main(["fit-frf", str(MEASURED / "tool-x.uff"), str(MEASURED / "tool-y.frf"), "--band", "200-5000",
                  "-o", str(out)]) == 0
     assert "2 mode(s)" in capsys.readouterr().out
-    snip = yaml.safe_load(out.read_text())
-    shipped = yaml.safe_load((ROOT / "configs" / "pocket-measured.yaml").read_text())["spindle"]
-    assert snip["spindle"] == shipped
+    snip = yaml.safe_load(out.read_text())["spindle"]
     case = load_config(ROOT / "configs" / "pocket-measured.yaml")
     assert [a.axis for a in case.spindle] == ["x", "x", "y", "y"]
+    typed = [(m["natural_frequency_hz"], m["stiffness_n_per_m"], m["damping_ratio"]) for a in "xy" for m in snip[a]]
+    for ax, (fn, k, z) in zip(case.spindle, typed):
+        assert (ax.natural_frequency_hz, ax.stiffness_n_per_m, ax.damping_ratio) == pytest.approx((fn, k, z), rel=1e-3)
+    assert set(case.measured_sha256) == {"x", "y"}
     with h5py.File(out.with_suffix(".h5")) as f:
         assert f["x/stiffness_n_per_m"].attrs["units"] == "N/m"
         assert f["x/stabilisation/stable"][()].any()
@@ -169,3 +172,24 @@ def test_bad_input_is_exit_2_naming_the_file(tmp_path, capsys, case_):
     err = capsys.readouterr().err
     assert expect in err and "Traceback" not in err
     assert not (tmp_path / "o.yaml").exists()
+
+
+def test_a_configuration_naming_a_measured_file_puts_it_in_the_digest(tmp_path, capsys):
+    """``spindle.x.frf_file``: the file's content is an input of every result's digest (a
+    changed measurement is a changed study), and a file that gives no fit is exit 2 naming the
+    field."""
+    from clampopt.io.results import input_digest
+
+    cfg = (ROOT / "configs" / "pocket-measured.yaml").read_text().replace("measured/", "")
+    (tmp_path / "c.yaml").write_text(cfg)
+    for name in ("tool-x.uff", "tool-y.frf"):
+        (tmp_path / name).write_bytes((MEASURED / name).read_bytes())
+    before = input_digest(load_config(tmp_path / "c.yaml"), {})["input_digest"]
+    lines = (tmp_path / "tool-y.frf").read_text().splitlines()
+    lines[500] = lines[500].replace("e-", "1e-", 1) if "e-" in lines[500] else lines[500]
+    (tmp_path / "tool-y.frf").write_text("\n".join(lines) + "\n")
+    assert input_digest(load_config(tmp_path / "c.yaml"), {})["input_digest"] != before
+    (tmp_path / "tool-y.frf").write_text("Freq Hz\tReal m/N\tImag m/N\n1 2 3\n")
+    assert main(["info", str(tmp_path / "c.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "spindle.y.frf_file" in err and "tool-y.frf" in err and "Traceback" not in err

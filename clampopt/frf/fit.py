@@ -191,3 +191,31 @@ def fit_modes(frf: MeasuredFRF, band_hz: tuple[float, float] | None = None, n_mo
     inv = lambda c: float(1.0 / c) if c > 0 else float("inf")  # noqa: E731
     return ModalFit(frf.source, frf.direction, frf.form, (lo, hi), f, h, fit, tuple(modes), inv(coef[-2]),
                     inv(coef[-1]), float(np.linalg.norm(fit - h) / scale), orders, fs, zs, stable)
+
+
+_MEASURED_CACHE: dict[tuple, tuple] = {}
+
+
+def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], str]:
+    """((natural frequency Hz, stiffness N/m, damping ratio) of every fitted mode, the file's
+    SHA-256) of a configuration's measured axis (``spindle.<axis>.frf_file``, ``band_hz``,
+    ``units``, ``modes``, ``dataset``); cached by the file's content and the options (a
+    configuration is rebuilt for every scenario and speed)."""
+    import hashlib
+    from pathlib import Path
+
+    from clampopt.frf.formats import read_frf
+
+    p = Path(path)
+    try:
+        sha = hashlib.sha256(p.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise FrfInputError(f"{p}: cannot read it ({exc.strerror or exc})") from None
+    key = (sha, p.suffix.lower(), spec.band_hz, spec.units, spec.modes, spec.dataset)
+    if key not in _MEASURED_CACHE:
+        frfs = read_frf(p, spec.units)
+        if spec.dataset > len(frfs):
+            raise FrfInputError(f"{p}: dataset {spec.dataset}: the file holds {len(frfs)} FRF(s)")
+        fit = fit_modes(frfs[spec.dataset - 1], None if spec.band_hz is None else tuple(spec.band_hz), spec.modes)
+        _MEASURED_CACHE[key] = tuple((m.natural_frequency_hz, m.stiffness_n_per_m, m.damping_ratio) for m in fit.modes)
+    return list(_MEASURED_CACHE[key]), sha

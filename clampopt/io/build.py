@@ -194,6 +194,35 @@ def build_workpiece(cfg: ConfigSpec, source: str = "<config>") -> Workpiece:
     return Workpiece(box_m(cfg.workpiece.block), cfg.workpiece.material.density_kg_per_m3, tool_path)
 
 
+def config_relative(path: str, source: str) -> Path:
+    """``path`` relative to the configuration's folder (the current folder for a
+    configuration given as text)."""
+    p = Path(path).expanduser()
+    base = Path(source).parent if source and not source.startswith("<") else Path.cwd()
+    return p if p.is_absolute() else base / p
+
+
+def build_spindle(cfg: ConfigSpec, source: str) -> tuple[tuple[SpindleAxis, ...], dict[str, str]]:
+    """The spindle-tool modes, typed or fitted to a measured FRF (``frf_file``,
+    :func:`clampopt.frf.fit.measured_axis_modes`: :class:`~clampopt.frf.data.FrfInputError`
+    when the file gives no fit), and the measured files' SHA-256 by axis (an input of the
+    results' digest)."""
+    from clampopt.io.schema import MeasuredAxisSpec
+
+    axes, digests = [], {}
+    for axis in ("x", "y", "z"):
+        spec = getattr(cfg.spindle, axis)
+        if isinstance(spec, MeasuredAxisSpec):
+            from clampopt.frf.fit import measured_axis_modes
+
+            modes, digests[axis] = measured_axis_modes(config_relative(spec.frf_file, source), spec)
+            axes += [SpindleAxis(axis, *m) for m in modes]
+        else:
+            axes += [SpindleAxis(axis, a.natural_frequency_hz, a.stiffness_n_per_m, a.damping_ratio)
+                     for a in cfg.spindle.modes(axis)]
+    return tuple(axes), digests
+
+
 def gcode_program_path(cfg: ConfigSpec, source: str) -> Path:
     """The program file of ``cfg.gcode``, relative to the configuration's folder (the current
     folder for a configuration given as text)."""
@@ -217,6 +246,7 @@ def build_gcode_workpiece(cfg: ConfigSpec, source: str) -> Workpiece:
 def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
     """The SI objects of a spec that has passed :func:`clampopt.io.validate.physical_issues`."""
     mat = cfg.workpiece.material
+    spindle, measured = build_spindle(cfg, source)
     return Case(
         source=source,
         text=text,
@@ -229,8 +259,8 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
         cutting=build_cutting(cfg),
         gravity_m_per_s2=STANDARD_GRAVITY_M_PER_S2 if cfg.gravity else 0.0,
         damping=build_damping(cfg.fixture_damping),
-        spindle=tuple(SpindleAxis(axis, a.natural_frequency_hz, a.stiffness_n_per_m, a.damping_ratio)
-                      for axis in ("x", "y", "z") for a in cfg.spindle.modes(axis)),
+        spindle=spindle,
+        measured_sha256=measured,
         analysis=build_analysis(cfg.analysis),
         optimizer=cfg.optimizer,
         uncertainty=build_uncertainty(cfg),

@@ -32,12 +32,12 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
     if issues:
         raise ConfigError(source, issues)
     if cfg.gcode is None:
-        return build.build_case(cfg, text, source)
+        return _with_measured(cfg, text, source)
     from clampopt.toolpath.gcode import GcodeError
 
     program = str(build.gcode_program_path(cfg, source))
     try:
-        case = build.build_case(cfg, text, source)
+        case = _with_measured(cfg, text, source)
     except GcodeError as exc:
         raise ConfigError(source, [ConfigIssue("gcode.program", program, str(exc))]) from None
     except OSError as exc:
@@ -47,6 +47,22 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
     if issues:
         raise ConfigError(source, issues)
     return case
+
+
+def _with_measured(cfg: ConfigSpec, text: str, source: str) -> Case:
+    """:func:`build.build_case`, a measured FRF that gives no fit a :class:`ConfigError` naming
+    ``spindle.<axis>.frf_file``."""
+    from clampopt.frf.data import FrfInputError
+
+    try:
+        return build.build_case(cfg, text, source)
+    except FrfInputError as exc:
+        from clampopt.io.schema import MeasuredAxisSpec
+
+        axis = next((a for a in ("x", "y", "z") if isinstance(getattr(cfg.spindle, a), MeasuredAxisSpec)
+                     and Path(getattr(cfg.spindle, a).frf_file).name in str(exc)), "x")
+        raise ConfigError(source, [ConfigIssue(f"spindle.{axis}.frf_file", getattr(cfg.spindle, axis).frf_file,
+                                               str(exc))]) from None
 
 
 def program_work_issues(case: Case) -> list[ConfigIssue]:

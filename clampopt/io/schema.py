@@ -259,12 +259,29 @@ class AxisDynamicsSpec(Strict):
     damping_ratio: float = Field(ge=0, lt=1, description="modal damping ratio")
 
 
+class MeasuredAxisSpec(Strict):
+    """A measured tool-tip FRF whose fitted modes are the axis's (`clampopt fit-frf`'s fit,
+    docs/measured.md)."""
+
+    frf_file: str = Field(description="the FRF file (UFF 58 .uff/.unv, CutPro-style .frf/.txt, .csv), relative "
+                          "to the configuration's folder")
+    band_hz: Optional[tuple[float, float]] = Field(default=None, description="the band fitted, Hz "
+                                                                   "(default: the file's)")
+    units: Optional[str] = Field(default=None, description="the FRF's unit where the file does not say it, e.g. "
+                                 "m/N, m/s^2/N, g/N")
+    modes: Optional[int] = Field(default=None, ge=1, le=12, description="modes fitted (default: the stabilisation "
+                                 "chart's)")
+    dataset: int = Field(default=1, ge=1, description="which FRF of a file with several")
+
+
+AxisSpec = Union[AxisDynamicsSpec, list[AxisDynamicsSpec], MeasuredAxisSpec]
+
+
 class SpindleSpec(Strict):
-    x: Union[AxisDynamicsSpec, list[AxisDynamicsSpec]] = Field(
-        description="spindle-tool mode along x, or a list of modes (e.g. from `clampopt fit-frf`)")
-    y: Union[AxisDynamicsSpec, list[AxisDynamicsSpec]] = Field(description="spindle-tool mode(s) along y")
-    z: Optional[Union[AxisDynamicsSpec, list[AxisDynamicsSpec]]] = Field(default=None,
-                                                                         description="along z; omitted: rigid")
+    x: AxisSpec = Field(description="spindle-tool mode along x, a list of modes (e.g. from `clampopt fit-frf`), "
+                        "or a measured FRF to fit (`frf_file`)")
+    y: AxisSpec = Field(description="spindle-tool mode(s) along y, or a measured FRF")
+    z: Optional[AxisSpec] = Field(default=None, description="along z; omitted: rigid")
 
     @field_validator("x", "y", "z")
     @classmethod
@@ -274,9 +291,11 @@ class SpindleSpec(Strict):
         return v
 
     def modes(self, axis: str) -> list[AxisDynamicsSpec]:
-        """The modes of ``axis`` (none for an omitted z)."""
+        """The typed modes of ``axis`` (none for an omitted z or a measured FRF)."""
         v = getattr(self, axis)
-        return [] if v is None else (list(v) if isinstance(v, list) else [v])
+        if v is None or isinstance(v, MeasuredAxisSpec):
+            return []
+        return list(v) if isinstance(v, list) else [v]
 
 
 class DampingRatioAt(Strict):

@@ -12,7 +12,7 @@ analysis settings and the optimiser settings. Library code reads the SI objects 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -122,6 +122,7 @@ class Case:
     analysis: Analysis
     optimizer: "OptimizerSpec"  # = clampopt.study.optimize.Settings (forces in N already)
     uncertainty: "UncertaintySet | None" = None  # the uncertain inputs (None: exact)
+    measured_sha256: dict = field(default_factory=dict)  # spindle axis -> SHA-256 of its measured FRF file
 
     @property
     def sha256(self) -> str:
