@@ -10,7 +10,7 @@ import pytest
 
 from clampopt.checks.chatter import MillingCut, ModalSystem, critical_depth
 from clampopt.checks.chatter.zoa import modal_receptance, zoa_critical_depth
-from clampopt.frf.crosscheck import FIT_TOLERANCE, chatter_cross_check
+from clampopt.frf.crosscheck import FIT_TOLERANCE, chatter_cross_check, fit_warnings, measured_warnings
 from clampopt.frf.fit import fit_modes
 from clampopt.frf.formats import read_frf
 
@@ -56,3 +56,12 @@ def test_the_example_fit_passes_its_chatter_cross_check(pocket, fits):
                                            *fits["x"].modes[1:]))
     bad = chatter_cross_check(pocket, wrong, speeds)
     assert max(abs(r.fit_difference) for r in bad) > FIT_TOLERANCE
+    assert not fit_warnings(rows) and any("the fit is poor at" in w and "Hz" in w for w in fit_warnings(bad))
+
+
+def test_a_configuration_naming_measured_files_is_cross_checked_when_loaded():
+    """configs/pocket-measured.yaml names the example files: the cross-check at its own speed
+    runs when a command loads it, and passes (no warning)."""
+    from clampopt.io.config import load_config
+
+    assert measured_warnings(load_config(ROOT / "configs" / "pocket-measured.yaml")) == []

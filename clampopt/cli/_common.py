@@ -49,6 +49,11 @@ def load(config: Path, quiet: bool = False, uncertainty: Path | None = None) -> 
 
     for message in process_warnings(case.spec):
         typer.echo(f"warning: {config}: {message}", err=True)
+    if case.measured_sha256 and not quiet:  # measured FRFs: the fit's chatter cross-check at the cut
+        from clampopt.frf.crosscheck import measured_warnings
+
+        for message in measured_warnings(case):
+            typer.echo(f"warning: {config}: spindle frf_file: {message}", err=True)
     if not quiet:
         from clampopt.toolpath.stripes import stripe_idealisation
 

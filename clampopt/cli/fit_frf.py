@@ -99,7 +99,7 @@ def fit_frf(files: list[Path] = typer.Argument(..., metavar="FILE...", help="FRF
 def _cross_check(config: Path, speeds: str | None, fits):
     """The chatter cross-check's rows (printed; a warning where the fit's limit is off)."""
     from clampopt.cli._common import load
-    from clampopt.frf.crosscheck import FIT_TOLERANCE, chatter_cross_check
+    from clampopt.frf.crosscheck import chatter_cross_check, fit_warnings
 
     case = load(config, quiet=True)
     try:
@@ -116,9 +116,6 @@ def _cross_check(config: Path, speeds: str | None, fits):
         typer.echo(f"  {r.spindle_speed_rpm:6.0f}   {1e3 * r.zoa_measured_m:22.3f}   {1e3 * r.zoa_fitted_m:12.3f}"
                    f"  {100 * r.fit_difference:+5.1f} %   {1e3 * r.discretisation_fitted_m:22.3f}"
                    f"  {100 * r.method_difference:+6.1f} %   {r.chatter_frequency_hz:5.0f}")
-        if abs(r.fit_difference) > FIT_TOLERANCE:
-            typer.echo(f"warning: at {r.spindle_speed_rpm:.0f} rpm the fitted modes' chatter limit differs from the "
-                       f"measured FRF's by {100 * r.fit_difference:+.1f} % (more than {100 * FIT_TOLERANCE:g} %): the "
-                       f"fit is poor at {0.9 * r.chatter_frequency_hz:.0f}-{1.1 * r.chatter_frequency_hz:.0f} Hz "
-                       f"(error {100 * r.fit_error_near:.1f} % RMS there)", err=True)
+    for line in fit_warnings(rows):
+        typer.echo(f"warning: {line}", err=True)
     return rows

@@ -45,9 +45,10 @@ def fitted_case(case, fits: dict[str, ModalFit]):
 
 
 def chatter_cross_check(case, fits: dict[str, ModalFit], speeds_rpm, pass_index: int = 1,
-                        clamp_forces_n=None, intervals: int = 120) -> list[CrossCheckRow]:
+                        clamp_forces_n=None, intervals: int = 120, discretisation: bool = True) -> list[CrossCheckRow]:
     """One row a speed at the middle sampled position of ``pass_index``, at ``clamp_forces_n``
-    (default the configuration's; module docstring)."""
+    (default the configuration's; module docstring); ``discretisation`` False leaves the
+    full discretisation out (nan), the fit's comparison alone."""
     from clampopt.checks.chatter import critical_depth, cutting_point_system, milling_cut
     from clampopt.checks.chatter.advice import dynamics_at
     from clampopt.checks.chatter.zoa import modal_receptance, zoa_critical_depth
@@ -83,9 +84,29 @@ def chatter_cross_check(case, fits: dict[str, ModalFit], speeds_rpm, pass_index:
         measured = fitted - tool_fit + tool_meas
         a_meas, f_meas = zoa_critical_depth(grid, measured, cut, rpm)
         a_fit, _ = zoa_critical_depth(grid, fitted, cut, rpm)
-        a_fd = critical_depth(system, rpm, cut, intervals, rtol=1e-5)
+        a_fd = critical_depth(system, rpm, cut, intervals, rtol=1e-5) if discretisation else float("nan")
         near = np.abs(grid - f_meas) <= 0.1 * f_meas if np.isfinite(f_meas) else np.zeros(len(grid), bool)
         err = [np.linalg.norm((fit.fitted_m_per_n - fit.receptance_m_per_n)[near])
                / max(np.linalg.norm(fit.receptance_m_per_n[near]), 1e-300) for fit in fits.values() if near.any()]
         rows.append(CrossCheckRow(float(rpm), a_meas, a_fit, a_fd, f_meas, float(max(err)) if err else float("nan")))
     return rows
+
+
+def fit_warnings(rows) -> list[str]:
+    """One line a speed where the fit's zero-order limit is off the measured FRF's by more than
+    :data:`FIT_TOLERANCE`, naming the band around the chatter frequency."""
+    return [f"at {r.spindle_speed_rpm:.0f} rpm the fitted modes' chatter limit differs from the measured FRF's by "
+            f"{100 * r.fit_difference:+.1f} % (more than {100 * FIT_TOLERANCE:g} %): the fit is poor at "
+            f"{0.9 * r.chatter_frequency_hz:.0f}-{1.1 * r.chatter_frequency_hz:.0f} Hz (error "
+            f"{100 * r.fit_error_near:.1f} % RMS there)" for r in rows if abs(r.fit_difference) > FIT_TOLERANCE]
+
+
+def measured_warnings(case) -> list[str]:
+    """:func:`fit_warnings` of a configuration that names measured FRFs (``frf_file``), at its
+    own speed (pass 1, its clamp forces); none for typed modes."""
+    if not case.measured_sha256:
+        return []
+    from clampopt.frf.fit import measured_fits
+
+    rows = chatter_cross_check(case, measured_fits(case), [case.cutting.spindle_speed_rpm], discretisation=False)
+    return fit_warnings(rows)

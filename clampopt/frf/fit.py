@@ -204,18 +204,36 @@ def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], s
     import hashlib
     from pathlib import Path
 
-    from clampopt.frf.formats import read_frf
-
     p = Path(path)
     try:
         sha = hashlib.sha256(p.read_bytes()).hexdigest()
     except OSError as exc:
         raise FrfInputError(f"{p}: cannot read it ({exc.strerror or exc})") from None
+    fit = _measured_fit(p, sha, spec)
+    return [(m.natural_frequency_hz, m.stiffness_n_per_m, m.damping_ratio) for m in fit.modes], sha
+
+
+def _measured_fit(p, sha: str, spec) -> ModalFit:
+    from clampopt.frf.formats import read_frf
+
     key = (sha, p.suffix.lower(), spec.band_hz, spec.units, spec.modes, spec.dataset)
     if key not in _MEASURED_CACHE:
         frfs = read_frf(p, spec.units)
         if spec.dataset > len(frfs):
             raise FrfInputError(f"{p}: dataset {spec.dataset}: the file holds {len(frfs)} FRF(s)")
-        fit = fit_modes(frfs[spec.dataset - 1], None if spec.band_hz is None else tuple(spec.band_hz), spec.modes)
-        _MEASURED_CACHE[key] = tuple((m.natural_frequency_hz, m.stiffness_n_per_m, m.damping_ratio) for m in fit.modes)
-    return list(_MEASURED_CACHE[key]), sha
+        _MEASURED_CACHE[key] = fit_modes(frfs[spec.dataset - 1], None if spec.band_hz is None else
+                                         tuple(spec.band_hz), spec.modes)
+    return _MEASURED_CACHE[key]
+
+
+def measured_fits(case) -> dict[str, ModalFit]:
+    """The fits of a loaded configuration's measured axes (``spindle.<axis>.frf_file``), by axis."""
+    from clampopt.io.build import config_relative
+    from clampopt.io.schema import MeasuredAxisSpec
+
+    out = {}
+    for axis, sha in case.measured_sha256.items():
+        spec = getattr(case.spec.spindle, axis)
+        if isinstance(spec, MeasuredAxisSpec):
+            out[axis] = _measured_fit(config_relative(spec.frf_file, case.source), sha, spec)
+    return out
