@@ -70,15 +70,18 @@ def test_a_third_party_uff_file_is_read(tmp_path):
 
 
 def test_uff_and_text_written_here_read_back(tmp_path):
-    """The example writers round-trip through the readers: UFF 58 in g/N (an accelerance)
-    and CutPro-style text in m/N, to the files' printed precision."""
+    """The example writers round-trip through the readers: UFF 58 in g/N (an accelerance),
+    binary UFF 58b in m/s/N (a mobility) and CutPro-style text in m/N, to the files' precision."""
     f = np.linspace(10.0, 4000.0, 400)
     h = receptance(f, EXAMPLE_MODES["x"])
     write_uff(tmp_path / "a.uff", f, from_receptance(f, h, "accelerance") / 9.80665, "g", 1, "tip")
+    write_uff(tmp_path / "b.uff", f, 1j * 2 * np.pi * f * h, "m/s", 2, "tip", binary=True)  # 58b, a mobility
     write_text(tmp_path / "r.frf", f, h, "y")
-    (a,), (r,) = read_frf(tmp_path / "a.uff"), read_frf(tmp_path / "r.frf")
+    (a,), (b,), (r,) = read_frf(tmp_path / "a.uff"), read_frf(tmp_path / "b.uff"), read_frf(tmp_path / "r.frf")
     assert (a.form, a.direction, r.form, r.direction) == ("accelerance", "x", "receptance", "y")
+    assert (b.form, b.direction) == ("mobility", "y")
     np.testing.assert_allclose(a.receptance_m_per_n(), h, rtol=1e-4)
+    np.testing.assert_allclose(b.receptance_m_per_n(), h, rtol=1e-6)
     np.testing.assert_allclose(r.receptance_m_per_n(), h, rtol=1e-7)
 
 

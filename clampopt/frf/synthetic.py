@@ -57,14 +57,14 @@ def tap_test(modes, f_max_hz: float = 5000.0, df_hz: float = 2.5, hits: int = 5,
     return f, sxf / sff
 
 
-def write_uff(path, frequency_hz, values, units_num: str, direction: int, label: str) -> None:
-    """One UFF 58 dataset (FRF, ASCII) through pyuff's writer: ``values`` in ``units_num``
-    per newton, response and reference at node 1 in ``direction`` (1 x, 2 y, 3 z)."""
+def write_uff(path, frequency_hz, values, units_num: str, direction: int, label: str, binary: bool = False) -> None:
+    """One UFF 58 dataset (FRF; ``binary``: 58b) through pyuff's writer: ``values`` in
+    ``units_num`` per newton, response and reference at node 1 in ``direction`` (1 x, 2 y, 3 z)."""
     import pyuff
 
     spec = {"m": 8, "m/s": 11, "g": 12, "m/s^2": 12}[units_num]
     f = np.asarray(frequency_hz, float)
-    ds = pyuff.prepare_58(binary=0, id1=label, id2="clampopt synthetic tap test", id3="", id4="", id5="",
+    ds = pyuff.prepare_58(binary=int(binary), id1=label, id2="clampopt synthetic tap test", id3="", id4="", id5="",
                           func_type=4, ver_num=0, load_case_id=0, rsp_ent_name="tool", rsp_node=1,
                           rsp_dir=direction, ref_ent_name="tool", ref_node=1, ref_dir=direction, ord_data_type=5,
                           num_pts=len(f), abscissa_spacing=1, abscissa_min=float(f[0]),
