@@ -11,17 +11,15 @@ import yaml
 from clampopt.cli import main
 from clampopt.frf.synthetic import EXAMPLE_COEFFICIENTS, EXAMPLE_SLOT, dynamometer_forces, write_forces
 from clampopt.io.config import modified
-from clampopt.model.case import Cutting
-from clampopt.study.coefficients import NAMES, fit_coefficients, read_forces
+from clampopt.study.coefficients import NAMES, fit_coefficients, read_forces, trial_cut
 
 from .conftest import ROOT
 
 FEEDS = (0.05, 0.1, 0.15, 0.2, 0.25)
 
 
-def _cut(flutes=4, diameter_mm=25.0, axial_depth_mm=3.0, radial_depth_mm=None, down=True):
-    return Cutting(1000.0, 0.0, axial_depth_mm * 1e-3, (radial_depth_mm or diameter_mm) * 1e-3, down,
-                   diameter_mm * 1e-3, flutes, 0.0, False, 1, np.zeros(flutes), 0, 0, 0, 0, 0, 0)
+def _cut(radial_depth_mm=None, down=True):
+    return trial_cut(4, 25.0, 3.0, radial_depth_mm, down)
 
 
 @pytest.mark.parametrize("radial_mm,down", [(None, True), (10.0, True), (6.0, False)])
@@ -67,6 +65,17 @@ def test_fit_coefficients_writes_a_configuration_snippet(tmp_path, capsys, pocke
     assert case.cutting.k_tc_pa == pytest.approx(snip["cutting_coefficients"]["tangential_cutting_n_per_mm2"] * 1e6)
     assert 0 < snip["uncertainty"]["cutting_coefficients"] < 0.2
     assert out.with_suffix(".png").stat().st_size > 5_000
+
+
+def test_forces_of_the_wrong_sign_are_refused(tmp_path, capsys):
+    """Forces read under the workpiece (minus those on the tool) give a negative tangential
+    coefficient: exit 2 with the sign convention, not a snippet that will not load."""
+    rows = dynamometer_forces(EXAMPLE_COEFFICIENTS, feeds_mm=FEEDS, **EXAMPLE_SLOT)
+    rows[:, 1:] *= -1
+    write_forces(tmp_path / "f.csv", rows)
+    assert main(["fit-coefficients", str(tmp_path / "f.csv"), "--flutes", "4", "--diameter-mm", "25",
+                 "--axial-depth-mm", "3", "--no-plots", "-o", str(tmp_path / "o.yaml")]) == 2
+    assert "below zero: are the forces those on the tool" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("text,expect", [

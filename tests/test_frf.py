@@ -25,6 +25,20 @@ CORPUS = ROOT / "tests" / "corpus" / "frf"
 MEASURED = ROOT / "configs" / "measured"
 
 
+def test_units_scale_to_si_and_name_the_form():
+    """Response units over force units: the form and the factor to SI."""
+    from clampopt.frf.formats import parse_units
+
+    assert parse_units("m/N", "f") == ("receptance", 1.0)
+    assert parse_units("mm/N", "f") == ("receptance", pytest.approx(1e-3))
+    assert parse_units("mm/s/N", "f") == ("mobility", pytest.approx(1e-3))
+    assert parse_units("g/N", "f") == ("accelerance", pytest.approx(9.80665))
+    assert parse_units("m/s^2/lbf", "f") == ("accelerance", pytest.approx(1 / 4.4482216152605))
+    assert parse_units("um/kN", "f") == ("receptance", pytest.approx(1e-9))
+    with pytest.raises(FrfInputError, match="units 'm/s/V'"):
+        parse_units("m/s/V", "f")
+
+
 def test_the_forms_convert_both_ways_exactly():
     """``H_v = j w H_x``, ``H_a = -w^2 H_x`` and back, to round-off."""
     rng = np.random.default_rng(3)
@@ -35,6 +49,7 @@ def test_the_forms_convert_both_ways_exactly():
         np.testing.assert_allclose(back, h, rtol=1e-14, atol=0)
     w = 2 * np.pi * f
     np.testing.assert_allclose(from_receptance(f, h, "accelerance"), -(w**2) * h, rtol=1e-15)
+    np.testing.assert_allclose(from_receptance(f, h, "mobility"), 1j * w * h, rtol=1e-15)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -125,7 +140,7 @@ def test_fit_frf_writes_the_snippet_and_a_configuration_can_name_the_files(tmp_p
     typed = [(m["natural_frequency_hz"], m["stiffness_n_per_m"], m["damping_ratio"]) for a in "xy" for m in snip[a]]
     for ax, (fn, k, z) in zip(case.spindle, typed):
         assert (ax.natural_frequency_hz, ax.stiffness_n_per_m, ax.damping_ratio) == pytest.approx((fn, k, z), rel=1e-3)
-    assert set(case.measured_sha256) == {"x", "y"}
+    assert {a for a, _ in case.measured_sha256} == {"x", "y"}
     with h5py.File(out.with_suffix(".h5")) as f:
         assert f["x/stiffness_n_per_m"].attrs["units"] == "N/m"
         assert f["x/stabilisation/stable"][()].any()
@@ -138,7 +153,7 @@ def _text(path, rows, header="Freq Hz\tReal m/N\tImag m/N"):
 
 
 @pytest.mark.parametrize("case_", ["no-frf", "decreasing", "nan", "accelerance-as-receptance", "no-mode",
-                                   "axes", "units", "columns"])
+                                   "axes", "units", "columns", "zeros", "uneven", "junk"])
 def test_bad_input_is_exit_2_naming_the_file(tmp_path, capsys, case_):
     f = np.arange(2.5, 5000.1, 2.5)
     h = receptance(f, EXAMPLE_MODES["x"])
@@ -169,8 +184,18 @@ def test_bad_input_is_exit_2_naming_the_file(tmp_path, capsys, case_):
         args, expect = [str(_text(tmp_path / "x.frf", rows)), str(_text(tmp_path / "y.frf", other))], "give --band"
     elif case_ == "units":
         args, expect = [str(_text(tmp_path / "u.frf", rows, "Freq Hz\tReal\tImag"))], "names no unit"
-    else:
+    elif case_ == "columns":
         args, expect = [str(_text(tmp_path / "c.frf", rows[:, :2], "Freq Hz\tReal m/N"))], "2 columns"
+    elif case_ == "zeros":
+        rows[:, 1:] = 0.0
+        args, expect = [str(_text(tmp_path / "z.frf", rows))], "no response measured"
+    elif case_ == "uneven":
+        g = np.geomspace(10.0, 5000.0, 2000)
+        hh = receptance(g, EXAMPLE_MODES["x"])
+        args, expect = [str(_text(tmp_path / "g.frf", np.column_stack([g, hh.real, hh.imag])))], "not evenly spaced"
+    else:
+        (tmp_path / "j.uff").write_bytes(bytes(range(256)) * 4)
+        args, expect = [str(tmp_path / "j.uff")], "j.uff"
     assert main(["fit-frf", *args, "--no-plots", "-o", str(tmp_path / "o.yaml")]) == 2
     err = capsys.readouterr().err
     assert expect in err and "Traceback" not in err

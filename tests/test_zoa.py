@@ -57,6 +57,8 @@ def test_the_example_fit_passes_its_chatter_cross_check(pocket, fits):
     bad = chatter_cross_check(pocket, wrong, speeds)
     assert max(abs(r.fit_difference) for r in bad) > FIT_TOLERANCE
     assert not fit_warnings(rows) and any("the fit is poor at" in w and "Hz" in w for w in fit_warnings(bad))
+    one = chatter_cross_check(pocket, {"x": fits["x"]}, speeds)  # only x measured: y keeps its typed mode
+    assert max(abs(r.fit_difference) for r in one) <= FIT_TOLERANCE
 
 
 def test_a_configuration_naming_measured_files_is_cross_checked_when_loaded():

@@ -25,8 +25,7 @@ def fit_coefficients(forces: Path = typer.Argument(..., metavar="CSV", help="mea
                      plots: bool = typer.Option(True, "--plots/--no-plots", help="the regression's figure")) -> None:
     """Cutting and edge coefficients (tangential, radial, axial) by linear regression of the
     mean forces over the feed per tooth, with 95 % confidence intervals and R^2."""
-    from clampopt.model.case import Cutting
-    from clampopt.study.coefficients import CONFIG_FIELDS, CoefficientInputError, read_forces, snippet
+    from clampopt.study.coefficients import CONFIG_FIELDS, CoefficientInputError, read_forces, snippet, trial_cut
     from clampopt.study.coefficients import fit_coefficients as regress
 
     if milling not in ("down", "up", "climb", "conventional"):
@@ -34,8 +33,7 @@ def fit_coefficients(forces: Path = typer.Argument(..., metavar="CSV", help="mea
     radial = diameter_mm if radial_depth_mm is None else radial_depth_mm
     if radial > diameter_mm:
         fail(f"--radial-depth-mm {radial:g}: at most the diameter {diameter_mm:g} mm")
-    cut = Cutting(1000.0, 0.0, axial_depth_mm * 1e-3, radial * 1e-3, milling in ("down", "climb"), diameter_mm * 1e-3,
-                  flutes, 0.0, False, 1, np.zeros(flutes), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    cut = trial_cut(flutes, diameter_mm, axial_depth_mm, radial, milling in ("down", "climb"))
     try:
         fit = regress(read_forces(forces), cut)
     except CoefficientInputError as exc:

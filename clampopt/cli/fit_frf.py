@@ -69,6 +69,9 @@ def fit_frf(files: list[Path] = typer.Argument(..., metavar="FILE...", help="FRF
                     and span is None:
                 fail(f"{path}: its frequency axis ends at {fit.band_hz[1]:g} Hz, the first file's at "
                      f"{fits[next(iter(fits))].band_hz[1]:g} Hz: give --band")
+            if modes and len(fit.modes) < modes:
+                typer.echo(f"warning: {axis}: --modes {modes}, but the stabilisation chart has {len(fit.modes)} "
+                           f"column(s) in {fit.band_hz[0]:g}-{fit.band_hz[1]:g} Hz: {len(fit.modes)} fitted", err=True)
             fits[axis] = fit
     except FrfInputError as exc:
         fail(str(exc))

@@ -73,10 +73,10 @@ def chatter_cross_check(case, fits: dict[str, ModalFit], speeds_rpm, pass_index:
         tool_fit, tool_meas = np.zeros_like(fitted), np.zeros_like(fitted)
         axes = {"x": 0, "y": 1, "z": 2}
         w = 2 * np.pi * grid
-        for ax in c.spindle:
-            d = frame[:2, axes[ax.axis]]
-            tool_fit += np.einsum("i,j,w->wij", d, d, 1.0 / (ax.stiffness_n_per_m - w**2 * ax.mass_kg
-                                                             + 1j * w * ax.damping_n_s_per_m))
+        for ax in c.spindle:  # the fitted axes' modes, replaced below by their measurement
+            if ax.axis in fits:
+                d = frame[:2, axes[ax.axis]]
+                tool_fit += np.einsum("i,j,w->wij", d, d, ax.frf_m_per_n(w))
         for a, fit in fits.items():
             d = frame[:2, axes[a]]
             tool_meas += np.einsum("i,j,w->wij", d, d, np.interp(grid, fit.frequency_hz, fit.receptance_m_per_n.real)
@@ -106,7 +106,19 @@ def measured_warnings(case) -> list[str]:
     own speed (pass 1, its clamp forces); none for typed modes."""
     if not case.measured_sha256:
         return []
-    from clampopt.frf.fit import measured_fits
-
     rows = chatter_cross_check(case, measured_fits(case), [case.cutting.spindle_speed_rpm], discretisation=False)
     return fit_warnings(rows)
+
+
+def measured_fits(case) -> dict[str, ModalFit]:
+    """The fits of a loaded configuration's measured axes (``spindle.<axis>.frf_file``), by axis."""
+    from clampopt.frf.fit import measured_fit
+    from clampopt.io.build import config_relative
+    from clampopt.io.schema import MeasuredAxisSpec
+
+    out = {}
+    for axis, sha in case.measured_sha256:
+        spec = getattr(case.spec.spindle, axis)
+        if isinstance(spec, MeasuredAxisSpec):
+            out[axis] = measured_fit(config_relative(spec.frf_file, case.source), sha, spec)
+    return out

@@ -10,9 +10,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clampopt.model.case import STANDARD_GRAVITY_M_PER_S2
+
 FORMS = ("receptance", "mobility", "accelerance")
 #: standard gravity: an accelerance in g per newton
-G_M_PER_S2 = 9.80665
+G_M_PER_S2 = STANDARD_GRAVITY_M_PER_S2
+#: a driving-point receptance has Im H <= 0 at (at least) this share of its points; the noisy
+#: example tap tests: 92 %
+RECEPTANCE_SHARE = 0.7
 
 
 class FrfInputError(ValueError):
@@ -80,13 +85,23 @@ def checked(frf: MeasuredFRF) -> MeasuredFRF:
     bad = np.flatnonzero(~np.isfinite(h))
     if len(bad):
         raise FrfInputError(f"{frf.source}: value {h[bad[0]]} at point {bad[0] + 1} ({f[bad[0]]:g} Hz): not finite")
+    if np.count_nonzero(h) < 8:
+        raise FrfInputError(f"{frf.source}: {np.count_nonzero(h)} non-zero values: no response measured")
     return frf
 
 
-def loglog_slope(frequency_hz, receptance) -> float:
-    """Least-squares slope of ``log |H|`` over ``log f`` (points above 0 Hz): a receptance
-    falls or stays flat across a band (between 0 below its modes and -2 above), an
-    accelerance read as one rises (the same plus 2), a mobility in between."""
-    f, h = np.asarray(frequency_hz, float), np.abs(np.asarray(receptance, complex))
-    keep = (f > 0) & (h > 0) & np.isfinite(h)
-    return float(np.polyfit(np.log10(f[keep]), np.log10(h[keep]), 1)[0])
+def form_issue(receptance) -> str | None:
+    """Why ``receptance`` (over a band) is not a driving-point receptance, or None: a
+    receptance has ``Im H <= 0`` (positive damping) at almost every frequency; an accelerance
+    read as one (``-w^2 H``) has ``Im >= 0``, a mobility (``j w H``) ``Re >= 0``."""
+    h = np.asarray(receptance, complex)
+    h = h[np.isfinite(h) & (h != 0)]
+    neg_im, pos_im, pos_re = np.mean(h.imag < 0), np.mean(h.imag > 0), np.mean(h.real > 0)
+    if neg_im >= RECEPTANCE_SHARE:
+        return None
+    if pos_im >= RECEPTANCE_SHARE:
+        return f"Im H > 0 at {100 * pos_im:.0f} % of the points: it looks like an accelerance"
+    if pos_re >= RECEPTANCE_SHARE:
+        return f"Im H < 0 at only {100 * neg_im:.0f} % of the points and Re H > 0 at {100 * pos_re:.0f} %: " \
+               "it looks like a mobility"
+    return f"Im H < 0 at only {100 * neg_im:.0f} % of the points: not a driving-point (tool-tip) receptance"

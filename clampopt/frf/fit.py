@@ -28,15 +28,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from clampopt.frf.data import FrfInputError, MeasuredFRF, loglog_slope
+from clampopt.frf.data import FrfInputError, MeasuredFRF, form_issue
 
 STABLE_DF = 0.01  # relative change of frequency between consecutive orders
 STABLE_DZETA = 0.05  # relative change of damping ratio
 CLUSTER_DF = 0.01  # stable poles this close (relative) belong to one column
 MIN_STABLE = 0.3  # a column stable at this share of the orders is a mode
-#: a receptance falls or stays flat across a band; steeper rises than this are an
-#: accelerance or a mobility read as one
-MAX_RECEPTANCE_SLOPE = 0.8
+#: the grid's steps may differ by this much (relative): LSCF reads an evenly spaced spectrum
+SPACING_RTOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -145,26 +144,29 @@ def fit_modes(frf: MeasuredFRF, band_hz: tuple[float, float] | None = None, n_mo
     lo = float(f_all[f_all > 0][0]) if band_hz is None else float(band_hz[0])
     hi = float(f_all[-1]) if band_hz is None else float(band_hz[1])
     if not 0 <= lo < hi:
-        raise FrfInputError(f"--band {lo:g}-{hi:g} Hz: the lower end below the upper")
+        raise FrfInputError(f"{frf.source}: band {lo:g}-{hi:g} Hz: the lower end below the upper")
     if hi > f_all[-1] * (1 + 1e-9) or lo < f_all[0] * (1 - 1e-9):
-        raise FrfInputError(f"{frf.source}: --band {lo:g}-{hi:g} Hz outside the measured {f_all[0]:g}-{f_all[-1]:g} Hz")
+        raise FrfInputError(f"{frf.source}: band {lo:g}-{hi:g} Hz outside the measured {f_all[0]:g}-{f_all[-1]:g} Hz")
+    steps = np.diff(f_all)
+    if not np.allclose(steps, steps[0], rtol=SPACING_RTOL, atol=0):
+        i = int(np.argmax(np.abs(steps - steps[0])))
+        raise FrfInputError(f"{frf.source}: frequencies not evenly spaced ({steps[0]:g} Hz, then {steps[i]:g} Hz at "
+                            f"point {i + 2}): the LSCF fit reads a uniform grid; resample the FRF")
     sel = (f_all >= lo) & (f_all <= hi) & (f_all > 0)
     if sel.sum() < 16:
         raise FrfInputError(f"{frf.source}: {int(sel.sum())} points in {lo:g}-{hi:g} Hz (at least 16)")
     f, h = f_all[sel], h_all[sel]
-    slope = loglog_slope(f, h)
-    if slope > MAX_RECEPTANCE_SLOPE:
-        guess = "an accelerance" if slope > 1.5 else "a mobility"
-        raise FrfInputError(f"{frf.source}: read as {frf.form}, its receptance rises with frequency (log-log slope "
-                            f"{slope:+.2f} over {lo:g}-{hi:g} Hz; a receptance falls or stays flat): it looks like "
-                            f"{guess}: give --units with the response unit it has (e.g. m/s^2/N or g/N)")
+    issue = form_issue(h)
+    if issue is not None:
+        raise FrfInputError(f"{frf.source}: read as {frf.form}, over {lo:g}-{hi:g} Hz {issue}: give --units "
+                            "(or the configuration's units) with the response unit it has, e.g. m/s^2/N, m/s/N, g/N")
     below = f_all <= hi  # LSCF reads the spectrum from 0 Hz (no value at 0 Hz: zero)
     orders, fs, zs, stable = _chart(f_all[below], np.nan_to_num(h_all[below]), (lo, hi), max_order)
     cols = _columns(orders, fs, zs, stable, max_order, n_modes)
     if not cols:
         raise FrfInputError(f"{frf.source}: no mode in {lo:g}-{hi:g} Hz (no column of the stabilisation chart is "
-                            f"stable at {100 * MIN_STABLE:g} % of the orders up to {2 * max_order}); widen --band or "
-                            "give --modes")
+                            f"stable at {100 * MIN_STABLE:g} % of the orders up to {2 * max_order}); widen the band or "
+                            "give the number of modes")
     w = 2 * np.pi * f
     scale = np.linalg.norm(h)
 
@@ -175,7 +177,11 @@ def fit_modes(frf: MeasuredFRF, band_hz: tuple[float, float] | None = None, n_mo
         return np.concatenate([r.real, r.imag])
 
     x0 = np.concatenate([[c[0] for c in cols], np.log([c[1] for c in cols])])
-    sol = least_squares(residual, x0, x_scale=np.concatenate([x0[: len(cols)] * 1e-3, np.full(len(cols), 0.1)]))
+    bounds = (np.concatenate([np.full(len(cols), lo), np.full(len(cols), np.log(1e-4))]),
+              np.concatenate([np.full(len(cols), hi), np.full(len(cols), np.log(0.5))]))
+    x0 = np.clip(x0, bounds[0] + 1e-9 * np.abs(bounds[0]), bounds[1] - 1e-9 * np.abs(bounds[1]))
+    sol = least_squares(residual, x0, bounds=bounds,
+                        x_scale=np.concatenate([x0[: len(cols)] * 1e-3, np.full(len(cols), 0.1)]))
     fr, zr = sol.x[: len(cols)], np.exp(sol.x[len(cols):])
     coef, fit = _linear(w, h, fr, zr)
     modes = []
@@ -193,7 +199,7 @@ def fit_modes(frf: MeasuredFRF, band_hz: tuple[float, float] | None = None, n_mo
                     inv(coef[-1]), float(np.linalg.norm(fit - h) / scale), orders, fs, zs, stable)
 
 
-_MEASURED_CACHE: dict[tuple, tuple] = {}
+MEASURED_CACHE: dict[tuple, tuple] = {}
 
 
 def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], str]:
@@ -209,31 +215,18 @@ def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], s
         sha = hashlib.sha256(p.read_bytes()).hexdigest()
     except OSError as exc:
         raise FrfInputError(f"{p}: cannot read it ({exc.strerror or exc})") from None
-    fit = _measured_fit(p, sha, spec)
+    fit = measured_fit(p, sha, spec)
     return [(m.natural_frequency_hz, m.stiffness_n_per_m, m.damping_ratio) for m in fit.modes], sha
 
 
-def _measured_fit(p, sha: str, spec) -> ModalFit:
+def measured_fit(p, sha: str, spec) -> ModalFit:
     from clampopt.frf.formats import read_frf
 
     key = (sha, p.suffix.lower(), spec.band_hz, spec.units, spec.modes, spec.dataset)
-    if key not in _MEASURED_CACHE:
+    if key not in MEASURED_CACHE:
         frfs = read_frf(p, spec.units)
         if spec.dataset > len(frfs):
             raise FrfInputError(f"{p}: dataset {spec.dataset}: the file holds {len(frfs)} FRF(s)")
-        _MEASURED_CACHE[key] = fit_modes(frfs[spec.dataset - 1], None if spec.band_hz is None else
+        MEASURED_CACHE[key] = fit_modes(frfs[spec.dataset - 1], None if spec.band_hz is None else
                                          tuple(spec.band_hz), spec.modes)
-    return _MEASURED_CACHE[key]
-
-
-def measured_fits(case) -> dict[str, ModalFit]:
-    """The fits of a loaded configuration's measured axes (``spindle.<axis>.frf_file``), by axis."""
-    from clampopt.io.build import config_relative
-    from clampopt.io.schema import MeasuredAxisSpec
-
-    out = {}
-    for axis, sha in case.measured_sha256.items():
-        spec = getattr(case.spec.spindle, axis)
-        if isinstance(spec, MeasuredAxisSpec):
-            out[axis] = _measured_fit(config_relative(spec.frf_file, case.source), sha, spec)
-    return out
+    return MEASURED_CACHE[key]

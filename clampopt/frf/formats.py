@@ -85,10 +85,12 @@ class UffReader:
             direction = {1: "x", 2: "y", 3: "z"}.get(abs(int(s.get("rsp_dir", 0) or 0)), "")
             out.append(checked(MeasuredFRF(np.asarray(s["x"], float), np.asarray(s["data"], complex) * factor,
                                            form, where, direction, _lab(s.get("id1")))))
+        if not types:
+            raise FrfInputError(f"{path}: no UFF dataset found: not a UFF file, or truncated")
         if not out:
             kinds = sorted({int(t) for t in types})
             raise FrfInputError(f"{path}: no FRF dataset (58 with function type 4); datasets found: "
-                                f"{', '.join(map(str, kinds)) or 'none'}")
+                                f"{', '.join(map(str, kinds))}")
         return out
 
 
@@ -153,12 +155,15 @@ class CsvReader:
                                 "frequency, magnitude, phase_deg)")
         _, rows, _ = _columns(path, r"\s*[,;]\s*")
 
-        def col(*keys):
+        def col(*keys):  # a column whose name is a key, or starts with one and a separator
             for i, n in enumerate(names):
-                if any(n.startswith(k) for k in keys):
+                word = re.split(r"[\s_(\[/]", n, maxsplit=1)[0]
+                if word in keys:
                     return i
             return None
-        fi, ri, ii, mi, pi = col("freq"), col("real", "re"), col("imag", "im"), col("mag", "abs"), col("phase")
+        fi = col("freq", "frequency", "f")
+        ri, ii = col("real", "re"), col("imag", "imaginary", "im")
+        mi, pi = col("mag", "magnitude", "abs"), col("phase", "phase_deg")
         if fi is None or not ((ri is not None and ii is not None) or (mi is not None and pi is not None)):
             raise FrfInputError(f"{path}: line 1: columns {head}: need frequency and real, imag (or magnitude, "
                                 "phase in degrees)")

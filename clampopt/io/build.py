@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from clampopt.model import contact as ct
-from clampopt.model.case import Analysis, Case, Cutting, FlexibleAnalysis, Material
+from clampopt.model.case import STANDARD_GRAVITY_M_PER_S2, Analysis, Case, Cutting, FlexibleAnalysis, Material
 from clampopt.model.dynamics import RayleighDamping, SpindleAxis
 from clampopt.model.fixture import Fixture, contact_frames
 from clampopt.model.geometry import Box, ToolPath, Workpiece
@@ -24,7 +24,6 @@ from clampopt.io.schema import UNIT_SUFFIXES, AnalysisSpec, BoxSpec, ConfigSpec,
 
 MM = 1e-3  # m
 SURFACE_TOLERANCE_M = 0.01 * MM  # a contact point this close to a face lies on it
-STANDARD_GRAVITY_M_PER_S2 = 9.80665
 
 
 def box_m(spec: BoxSpec) -> Box:
@@ -202,7 +201,7 @@ def config_relative(path: str, source: str) -> Path:
     return p if p.is_absolute() else base / p
 
 
-def build_spindle(cfg: ConfigSpec, source: str) -> tuple[tuple[SpindleAxis, ...], dict[str, str]]:
+def build_spindle(cfg: ConfigSpec, source: str) -> tuple[tuple[SpindleAxis, ...], tuple[tuple[str, str], ...]]:
     """The spindle-tool modes, typed or fitted to a measured FRF (``frf_file``,
     :func:`clampopt.frf.fit.measured_axis_modes`: :class:`~clampopt.frf.data.FrfInputError`
     when the file gives no fit), and the measured files' SHA-256 by axis (an input of the
@@ -213,22 +212,25 @@ def build_spindle(cfg: ConfigSpec, source: str) -> tuple[tuple[SpindleAxis, ...]
     for axis in ("x", "y", "z"):
         spec = getattr(cfg.spindle, axis)
         if isinstance(spec, MeasuredAxisSpec):
+            from clampopt.frf.data import FrfInputError
             from clampopt.frf.fit import measured_axis_modes
 
-            modes, digests[axis] = measured_axis_modes(config_relative(spec.frf_file, source), spec)
+            try:
+                modes, digests[axis] = measured_axis_modes(config_relative(spec.frf_file, source), spec)
+            except FrfInputError as exc:
+                exc.field = f"spindle.{axis}.frf_file"  # the configuration's field, for its error
+                raise
             axes += [SpindleAxis(axis, *m) for m in modes]
         else:
             axes += [SpindleAxis(axis, a.natural_frequency_hz, a.stiffness_n_per_m, a.damping_ratio)
                      for a in cfg.spindle.modes(axis)]
-    return tuple(axes), digests
+    return tuple(axes), tuple(digests.items())
 
 
 def gcode_program_path(cfg: ConfigSpec, source: str) -> Path:
     """The program file of ``cfg.gcode``, relative to the configuration's folder (the current
     folder for a configuration given as text)."""
-    p = Path(cfg.gcode.program).expanduser()
-    base = Path(source).parent if source and not source.startswith("<") else Path.cwd()
-    return p if p.is_absolute() else base / p
+    return config_relative(cfg.gcode.program, source)
 
 
 def build_gcode_workpiece(cfg: ConfigSpec, source: str) -> Workpiece:

@@ -51,18 +51,16 @@ def build_case(cfg: ConfigSpec, text: str, source: str = "<config>") -> Case:
 
 def _with_measured(cfg: ConfigSpec, text: str, source: str) -> Case:
     """:func:`build.build_case`, a measured FRF that gives no fit a :class:`ConfigError` naming
-    ``spindle.<axis>.frf_file``."""
+    its ``spindle.<axis>.frf_file``."""
     from clampopt.frf.data import FrfInputError
 
     try:
         return build.build_case(cfg, text, source)
     except FrfInputError as exc:
-        from clampopt.io.schema import MeasuredAxisSpec
-
-        axis = next((a for a in ("x", "y", "z") if isinstance(getattr(cfg.spindle, a), MeasuredAxisSpec)
-                     and Path(getattr(cfg.spindle, a).frf_file).name in str(exc)), "x")
-        raise ConfigError(source, [ConfigIssue(f"spindle.{axis}.frf_file", getattr(cfg.spindle, axis).frf_file,
-                                               str(exc))]) from None
+        field = getattr(exc, "field", "spindle")
+        axis = field.split(".")[1] if field.count(".") == 2 else None
+        value = getattr(cfg.spindle, axis).frf_file if axis else None
+        raise ConfigError(source, [ConfigIssue(field, value, str(exc))]) from None
 
 
 def program_work_issues(case: Case) -> list[ConfigIssue]:

@@ -49,7 +49,7 @@ def input_digest(case: Case, options: dict) -> dict:
     if getattr(case.tool_path, "program_sha256", None):  # a G-code program's text is an input too
         content["gcode_program_sha256"] = case.tool_path.program_sha256
     if case.measured_sha256:  # and so are measured FRF files (spindle.<axis>.frf_file)
-        content["measured_frf_sha256"] = dict(case.measured_sha256)
+        content["measured_frf_sha256"] = dict(case.measured_sha256)  # axis -> file digest
     config_sha = _sha256(content)
     options_json = json.dumps(options, sort_keys=True, default=str)
     digest = _sha256({"config": config_sha, "options": options_json, "schema_version": SCHEMA_VERSION})

@@ -260,8 +260,8 @@ class AxisDynamicsSpec(Strict):
 
 
 class MeasuredAxisSpec(Strict):
-    """A measured tool-tip FRF whose fitted modes are the axis's (`clampopt fit-frf`'s fit,
-    docs/measured.md)."""
+    """A measured tool-tip FRF, fitted as `clampopt fit-frf` fits it when the configuration is
+    loaded; its modes are the axis's (docs/measured.md)."""
 
     frf_file: str = Field(description="the FRF file (UFF 58 .uff/.unv, CutPro-style .frf/.txt, .csv), relative "
                           "to the configuration's folder")

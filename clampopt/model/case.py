@@ -12,7 +12,7 @@ analysis settings and the optimiser settings. Library code reads the SI objects 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,6 +26,9 @@ if TYPE_CHECKING:
     from clampopt.io.schema import ConfigSpec, OptimizerSpec
     from clampopt.model.uncertainty import UncertaintySet
 
+
+#: standard gravity (m/s^2): the weight of the workpiece, an accelerance given in g
+STANDARD_GRAVITY_M_PER_S2 = 9.80665
 
 @dataclass(frozen=True)
 class Cutting:
@@ -122,7 +125,7 @@ class Case:
     analysis: Analysis
     optimizer: "OptimizerSpec"  # = clampopt.study.optimize.Settings (forces in N already)
     uncertainty: "UncertaintySet | None" = None  # the uncertain inputs (None: exact)
-    measured_sha256: dict = field(default_factory=dict)  # spindle axis -> SHA-256 of its measured FRF file
+    measured_sha256: tuple = ()  # (spindle axis, SHA-256 of its measured FRF file) pairs
 
     @property
     def sha256(self) -> str:

@@ -98,6 +98,20 @@ def read_forces(path: str | Path) -> ForceTable:
     return ForceTable(str(p), a[:, 0] * MM, force)
 
 
+def trial_cut(flutes: int, diameter_mm: float, axial_depth_mm: float, radial_depth_mm: float | None = None,
+             down_milling: bool = True):
+    """The :class:`~clampopt.model.case.Cutting` of a coefficient test: its cutter and
+    immersion (default a slot); no coefficients, speed or feed (the regression's unknowns and
+    inputs)."""
+    from clampopt.model.case import Cutting
+
+    return Cutting(spindle_speed_rpm=1000.0, feed_rate_m_per_s=0.0, axial_depth_m=axial_depth_mm * MM,
+                   radial_depth_m=(radial_depth_mm or diameter_mm) * MM, down_milling=down_milling,
+                   diameter_m=diameter_mm * MM, flutes=int(flutes), helix_angle_rad=0.0, helix_model=False,
+                   helix_slices=1, runout_m=np.zeros(int(flutes)), k_tc_pa=0.0, k_rc_pa=0.0, k_ac_pa=0.0,
+                   k_te_n_per_m=0.0, k_re_n_per_m=0.0, k_ae_n_per_m=0.0)
+
+
 def _design(cut, feed_m: float) -> np.ndarray:
     """(2, 4): d(F_x, F_y)/d(K_tc, K_rc, K_te, K_re) at ``feed_m``, the closed form's columns."""
     zero = dict(k_tc_pa=0.0, k_rc_pa=0.0, k_te_n_per_m=0.0, k_re_n_per_m=0.0)
@@ -141,6 +155,12 @@ def fit_coefficients(table: ForceTable, cut) -> CoefficientFit:
     else:
         values.update(k_ac=np.nan, k_ae=np.nan)
         half.update(k_ac=np.nan, k_ae=np.nan)
+    for k in ("k_tc", "k_rc", "k_ac"):  # a chip coefficient below zero is a sign convention, not a cutter
+        if np.isfinite(values[k]) and values[k] + half[k] < 0:
+            raise CoefficientInputError(f"{table.source}: {CONFIG_FIELDS[k][0]} comes out {values[k] * 1e-6:.4g} "
+                                        f"+- {half[k] * 1e-6:.3g} N/mm^2, below zero: are the forces those on the "
+                                        "tool in the pass frame (x along the feed, y normal, down milling: uncut "
+                                        "material on -y)? A dynamometer under the workpiece reads minus them")
     r2 = {}
     for j, axis in enumerate("xyz"):
         if np.all(np.isfinite(f[:, j])):
@@ -157,11 +177,14 @@ def snippet(fit: CoefficientFit, with_scatter: bool = True) -> str:
              f"  source: mean forces of {fit.source}, {len(fit.table.feed_per_tooth_m)} cuts, linear regression"]
     for k in ("k_tc", "k_rc", "k_ac", "k_te", "k_re", "k_ae"):
         field, factor = CONFIG_FIELDS[k]
-        v = fit.values[k]
+        v, hw = fit.values[k], fit.half_width_95[k]
         if not np.isfinite(v):
             lines.append(f"  # {field}: not identified (no fz_n column)")
             continue
-        lines.append(f"  {field}: {v * factor:.4g}   # +- {fit.half_width_95[k] * factor:.3g} (95 %)")
+        if v < 0:  # an edge coefficient whose interval reaches zero (a chip one below zero is refused)
+            lines.append(f"  {field}: 0   # fitted {v * factor:.3g} +- {hw * factor:.3g} (95 %): zero within it")
+            continue
+        lines.append(f"  {field}: {v * factor:.4g}   # +- {hw * factor:.3g} (95 %)")
     if with_scatter and np.isfinite(fit.relative_scatter()):
         lines += ["uncertainty:   # the largest relative 95 % interval of the chip coefficients",
                   f"  cutting_coefficients: {fit.relative_scatter():.3f}"]
