@@ -199,7 +199,8 @@ def fit_modes(frf: MeasuredFRF, band_hz: tuple[float, float] | None = None, n_mo
                     inv(coef[-1]), float(np.linalg.norm(fit - h) / scale), orders, fs, zs, stable)
 
 
-MEASURED_CACHE: dict[tuple, tuple] = {}
+MEASURED_CACHE: dict[tuple, ModalFit] = {}
+_SHA_CACHE: dict[tuple, str] = {}  # (path, mtime_ns, size) -> the file's SHA-256
 
 
 def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], str]:
@@ -211,8 +212,12 @@ def measured_axis_modes(path, spec) -> tuple[list[tuple[float, float, float]], s
     from pathlib import Path
 
     p = Path(path)
-    try:
-        sha = hashlib.sha256(p.read_bytes()).hexdigest()
+    try:  # hashed once a version of the file (a configuration is rebuilt for every scenario)
+        st = p.stat()
+        stamp = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+        if stamp not in _SHA_CACHE:
+            _SHA_CACHE[stamp] = hashlib.sha256(p.read_bytes()).hexdigest()
+        sha = _SHA_CACHE[stamp]
     except OSError as exc:
         raise FrfInputError(f"{p}: cannot read it ({exc.strerror or exc})") from None
     fit = measured_fit(p, sha, spec)
